@@ -1,0 +1,44 @@
+"""The registry entry of a metric: its spec (name, direction, unit) and the function that computes it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from bench.errors import MetricError
+from bench.types import Direction, MetricSpec
+
+__all__ = ["Metric", "as_float_array", "check_same_shape"]
+
+
+@dataclass(frozen=True, slots=True)
+class Metric:
+    """A registered metric. ``fn`` is the pure function; ``spec`` is what the tables and the gate need."""
+
+    name: str
+    direction: Direction
+    unit: str
+    description: str
+    fn: Callable[..., object]
+    reference: str = ""  # the implementation it must match, where there is one
+
+    @property
+    def spec(self) -> MetricSpec:
+        return MetricSpec(self.name, self.direction, self.unit, self.description)
+
+
+def as_float_array(x: object, name: str) -> np.ndarray:
+    """``x`` as a float64 array, or a MetricError that says what was found."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise MetricError(f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})") from None
+    return arr
+
+
+def check_same_shape(pred: np.ndarray, target: np.ndarray, expected: str) -> None:
+    if pred.shape != target.shape:
+        raise MetricError(f"expected predictions and targets of the same shape {expected}, "
+                          f"got {pred.shape} and {target.shape}")

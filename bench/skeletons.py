@@ -1,0 +1,155 @@
+"""Joint layouts as data, and conversion between them.
+
+``Skeleton.maps["coco17"][k]`` is the index, in the layout itself, of COCO joint ``k`` (-1: no counterpart).
+Where a layout has no exact counterpart the nearest anatomical point stands in, and the comment says so
+(Kinect "hand" for the COCO wrist, "foot" for the ankle): tables that compare across layouts must say so too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.errors import ConfigError
+from bench.types import Skeleton
+
+__all__ = ["COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "LAYOUTS",
+           "FUSION_UPPER_COCO17", "get_skeleton", "convert"]
+
+_COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
+               "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hip", "right_hip", "left_knee",
+               "right_knee", "left_ankle", "right_ankle")
+# COCO's category skeleton, 1-based in the annotation file.
+_COCO_EDGES_1 = ((16, 14), (14, 12), (17, 15), (15, 13), (12, 13), (6, 12), (7, 13), (6, 7), (6, 8), (7, 9),
+                 (8, 10), (9, 11), (2, 3), (1, 2), (1, 3), (2, 4), (3, 5), (4, 6), (5, 7))
+# pycocotools Params.setKpParams kpt_oks_sigmas.
+_COCO_SIGMAS = tuple(s / 10.0 for s in (.26, .25, .25, .35, .35, .79, .79, .72, .72, .62, .62, 1.07, 1.07,
+                                        .87, .87, .89, .89))
+
+
+def _pairs_by_name(names: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
+    """Left/right flip pairs found by name (left_x with right_x, LeftX with RightX)."""
+    pairs = []
+    for i, n in enumerate(names):
+        for lo, ro in (("left_", "right_"), ("Left", "Right"), ("LEFT_", "RIGHT_")):
+            if n.startswith(lo) and n.replace(lo, ro, 1) in names:
+                pairs.append((i, names.index(n.replace(lo, ro, 1))))
+    return tuple(pairs)
+
+
+def _edges(names: tuple[str, ...], pairs: tuple[tuple[str, str], ...]) -> tuple[tuple[int, int], ...]:
+    return tuple((names.index(a), names.index(b)) for a, b in pairs)
+
+
+COCO17 = Skeleton(
+    name="coco17",
+    joints=_COCO_NAMES,
+    edges=tuple((a - 1, b - 1) for a, b in _COCO_EDGES_1),
+    flip_pairs=_pairs_by_name(_COCO_NAMES),
+    sigmas=_COCO_SIGMAS,
+    maps={"coco17": tuple(range(17))},
+)
+
+_MPII_NAMES = ("r_ankle", "r_knee", "r_hip", "l_hip", "l_knee", "l_ankle", "pelvis", "thorax", "upper_neck",
+               "head_top", "r_wrist", "r_elbow", "r_shoulder", "l_shoulder", "l_elbow", "l_wrist")
+MPII16 = Skeleton(
+    name="mpii16",
+    joints=_MPII_NAMES,
+    edges=((0, 1), (1, 2), (2, 6), (3, 6), (3, 4), (4, 5), (6, 7), (7, 8), (8, 9), (10, 11), (11, 12), (12, 7),
+           (7, 13), (13, 14), (14, 15)),
+    flip_pairs=((0, 5), (1, 4), (2, 3), (10, 15), (11, 14), (12, 13)),
+    maps={"coco17": (-1, -1, -1, -1, -1, 13, 12, 14, 11, 15, 10, 3, 2, 4, 1, 5, 0)},
+)
+
+# CAD-60, NITE order as in the author's readData.cpp (joints 1-15 there).
+_CAD60_NAMES = ("HEAD", "NECK", "TORSO", "LEFT_SHOULDER", "LEFT_ELBOW", "RIGHT_SHOULDER", "RIGHT_ELBOW",
+                "LEFT_HIP", "LEFT_KNEE", "RIGHT_HIP", "RIGHT_KNEE", "LEFT_HAND", "RIGHT_HAND", "LEFT_FOOT",
+                "RIGHT_FOOT")
+CAD60 = Skeleton(
+    name="cad60",
+    joints=_CAD60_NAMES,
+    edges=_edges(_CAD60_NAMES, (("HEAD", "NECK"), ("NECK", "TORSO"), ("NECK", "LEFT_SHOULDER"),
+                                ("LEFT_SHOULDER", "LEFT_ELBOW"), ("LEFT_ELBOW", "LEFT_HAND"),
+                                ("NECK", "RIGHT_SHOULDER"), ("RIGHT_SHOULDER", "RIGHT_ELBOW"),
+                                ("RIGHT_ELBOW", "RIGHT_HAND"), ("TORSO", "LEFT_HIP"), ("LEFT_HIP", "LEFT_KNEE"),
+                                ("LEFT_KNEE", "LEFT_FOOT"), ("TORSO", "RIGHT_HIP"), ("RIGHT_HIP", "RIGHT_KNEE"),
+                                ("RIGHT_KNEE", "RIGHT_FOOT"))),
+    flip_pairs=_pairs_by_name(_CAD60_NAMES),
+    # hand stands in for the wrist and foot for the ankle
+    maps={"coco17": (-1, -1, -1, -1, -1, 3, 5, 4, 6, 11, 12, 7, 9, 8, 10, 13, 14)},
+)
+
+# KARD, line order within a frame block as in the dataset's readme.
+_KARD_NAMES = ("Head", "Neck", "RightShoulder", "RightElbow", "RightHand", "LeftShoulder", "LeftElbow",
+               "LeftHand", "Torso", "RightHip", "RightKnee", "RightFoot", "LeftHip", "LeftKnee", "LeftFoot")
+KARD15 = Skeleton(
+    name="kard15",
+    joints=_KARD_NAMES,
+    edges=_edges(_KARD_NAMES, (("Head", "Neck"), ("Neck", "Torso"), ("Neck", "RightShoulder"),
+                               ("RightShoulder", "RightElbow"), ("RightElbow", "RightHand"),
+                               ("Neck", "LeftShoulder"), ("LeftShoulder", "LeftElbow"), ("LeftElbow", "LeftHand"),
+                               ("Torso", "RightHip"), ("RightHip", "RightKnee"), ("RightKnee", "RightFoot"),
+                               ("Torso", "LeftHip"), ("LeftHip", "LeftKnee"), ("LeftKnee", "LeftFoot"))),
+    flip_pairs=_pairs_by_name(_KARD_NAMES),
+    maps={"coco17": (-1, -1, -1, -1, -1, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11)},
+)
+
+# The 18 Unity Humanoid bones of the D-LSAM release; a bone's position is its proximal joint
+# (UpperArm = shoulder, LowerArm = elbow, Hand = wrist, UpperLeg = hip, LowerLeg = knee, Foot = ankle).
+_UNITY_NAMES = ("Hips", "Chest", "Neck", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand", "RightUpperArm",
+                "RightLowerArm", "RightHand", "LeftUpperLeg", "LeftLowerLeg", "LeftFoot", "LeftToes",
+                "RightUpperLeg", "RightLowerLeg", "RightFoot", "RightToes")
+UNITY18 = Skeleton(
+    name="unity18",
+    joints=_UNITY_NAMES,
+    edges=_edges(_UNITY_NAMES, (("Hips", "Chest"), ("Chest", "Neck"), ("Neck", "Head"), ("Chest", "LeftUpperArm"),
+                                ("LeftUpperArm", "LeftLowerArm"), ("LeftLowerArm", "LeftHand"),
+                                ("Chest", "RightUpperArm"), ("RightUpperArm", "RightLowerArm"),
+                                ("RightLowerArm", "RightHand"), ("Hips", "LeftUpperLeg"),
+                                ("LeftUpperLeg", "LeftLowerLeg"), ("LeftLowerLeg", "LeftFoot"),
+                                ("LeftFoot", "LeftToes"), ("Hips", "RightUpperLeg"),
+                                ("RightUpperLeg", "RightLowerLeg"), ("RightLowerLeg", "RightFoot"),
+                                ("RightFoot", "RightToes"))),
+    flip_pairs=_pairs_by_name(_UNITY_NAMES),
+    maps={"coco17": (-1, -1, -1, -1, -1, 4, 7, 5, 8, 6, 9, 10, 14, 11, 15, 12, 16)},
+)
+
+_BLAZE_NAMES = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
+                "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
+                "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
+                "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
+                "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
+                "left_foot_index", "right_foot_index")
+BLAZEPOSE33 = Skeleton(
+    name="blazepose33",
+    joints=_BLAZE_NAMES,
+    edges=((11, 12), (11, 13), (13, 15), (12, 14), (14, 16), (11, 23), (12, 24), (23, 24), (23, 25), (25, 27),
+           (24, 26), (26, 28), (27, 29), (29, 31), (28, 30), (30, 32), (0, 2), (0, 5), (2, 7), (5, 8)),
+    flip_pairs=_pairs_by_name(_BLAZE_NAMES),
+    maps={"coco17": (0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28)},
+)
+
+LAYOUTS: dict[str, Skeleton] = {s.name: s for s in (COCO17, MPII16, CAD60, KARD15, UNITY18, BLAZEPOSE33)}
+
+# The upper body a VR headset tracks, in COCO-17 indices: head, arms and hips, like the first ten
+# Unity bones (Hips .. RightHand) that IOBT supplies in the D-LSAM release.
+FUSION_UPPER_COCO17: tuple[int, ...] = tuple(range(13))
+
+
+def get_skeleton(name: str) -> Skeleton:
+    try:
+        return LAYOUTS[name]
+    except KeyError:
+        raise ConfigError(f"unknown skeleton layout {name!r}; expected one of {', '.join(LAYOUTS)}") from None
+
+
+def convert(points: np.ndarray, source: Skeleton, target: str) -> np.ndarray:
+    """Re-order ``points (..., J_source, C)`` into layout ``target``; joints with no counterpart become NaN."""
+    if target not in source.maps:
+        raise ConfigError(f"skeleton {source.name!r} has no map to {target!r} (maps: {', '.join(source.maps)})")
+    if points.shape[-2] != source.num_joints:
+        raise ConfigError(f"expected {source.num_joints} joints of layout {source.name!r} on axis -2, "
+                          f"got shape {points.shape}")
+    idx = np.asarray(source.maps[target])
+    out = points[..., np.where(idx < 0, 0, idx), :].astype(float, copy=True)
+    out[..., idx < 0, :] = np.nan
+    return out
