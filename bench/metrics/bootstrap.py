@@ -7,8 +7,26 @@ from typing import Callable
 import numpy as np
 
 from bench.errors import MetricError
+from bench.metrics.base import as_float_array
 
 __all__ = ["bootstrap_ci", "bootstrap_mean_ci"]
+
+
+def _check_options(resamples: int, level: float) -> None:
+    # Without these checks a level of 95 or resamples=0 reached np.quantile and failed with an unrelated message.
+    if isinstance(resamples, bool) or not isinstance(resamples, (int, np.integer)) or resamples < 1:
+        raise MetricError(f"bootstrap needs an integer number of resamples >= 1, got {resamples!r}")
+    if not 0 < level < 1:
+        raise MetricError(f"confidence level must be in (0, 1), got {level}")
+
+
+def _interval(stats: np.ndarray, level: float) -> tuple[float, float]:
+    if not np.isfinite(stats).all():
+        raise MetricError(f"{int((~np.isfinite(stats)).sum())} of {stats.size} bootstrap statistics are not finite; "
+                          f"the statistic must be defined on every resample of the units")
+    alpha = (1.0 - level) / 2.0
+    lo, hi = np.quantile(stats, [alpha, 1.0 - alpha])
+    return float(lo), float(hi)
 
 
 def bootstrap_ci(units: int, statistic: Callable[[np.ndarray], float], *, seed: int, resamples: int = 1000,
@@ -16,18 +34,16 @@ def bootstrap_ci(units: int, statistic: Callable[[np.ndarray], float], *, seed: 
     """Percentile bootstrap CI of ``statistic(idx)``, where ``idx (units,)`` indexes resampled units.
 
     Resampling whole units (not frames) keeps the dependence inside a unit, which is what makes the interval
-    honest for sequence data. With one unit the interval collapses to the point value.
+    honest for sequence data. With one unit the interval collapses to the point value. The same ``seed`` gives
+    the same interval (``numpy.random.default_rng``).
     """
-    if units < 1:
-        raise MetricError(f"bootstrap needs at least one unit, got {units}")
-    if not 0 < level < 1:
-        raise MetricError(f"confidence level must be in (0, 1), got {level}")
+    if isinstance(units, bool) or not isinstance(units, (int, np.integer)) or units < 1:
+        raise MetricError(f"bootstrap needs an integer number of units >= 1, got {units!r}")
+    _check_options(resamples, level)
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, units, size=(resamples, units))
     stats = np.array([statistic(d) for d in draws], dtype=float)
-    alpha = (1.0 - level) / 2.0
-    lo, hi = np.quantile(stats, [alpha, 1.0 - alpha])
-    return float(lo), float(hi)
+    return _interval(stats, level)
 
 
 def bootstrap_mean_ci(sums: np.ndarray, counts: np.ndarray, *, seed: int, resamples: int = 1000,
@@ -36,18 +52,27 @@ def bootstrap_mean_ci(sums: np.ndarray, counts: np.ndarray, *, seed: int, resamp
 
     ``sums (U,)`` and ``counts (U,)`` are per-unit totals (for MPJPE: summed joint errors and the number of
     (frame, joint) pairs in each unit), so the resampled statistic weighs units by their size like the point
-    estimate does.
+    estimate does. Counts must be >= 0; a resample made only of empty (count 0) units has no mean and raises
+    (the earlier code divided by 1e-300 there and reported 0 as if it were a measured value).
     """
-    sums = np.asarray(sums, dtype=float)
-    counts = np.asarray(counts, dtype=float)
+    sums = as_float_array(sums, "sums")
+    counts = as_float_array(counts, "counts")
     if sums.shape != counts.shape or sums.ndim != 1:
         raise MetricError(f"expected per-unit sums and counts of the same shape (U,), got {sums.shape}, {counts.shape}")
     u = sums.shape[0]
     if u < 1:
         raise MetricError("bootstrap needs at least one unit, got 0")
+    _check_options(resamples, level)
+    if not (np.isfinite(sums).all() and np.isfinite(counts).all()):
+        raise MetricError("per-unit sums and counts must be finite")
+    if (counts < 0).any():
+        raise MetricError(f"per-unit counts must be >= 0, found {int((counts < 0).sum())} negative ones")
+    if ((counts == 0) & (sums != 0)).any():
+        raise MetricError("a unit with count 0 has a non-zero sum; expected sums over that unit's own elements")
+    if counts.sum() == 0:
+        raise MetricError("every unit has count 0: the pooled mean is undefined")
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, u, size=(resamples, u))
-    stats = sums[draws].sum(axis=1) / np.maximum(counts[draws].sum(axis=1), 1e-300)
-    alpha = (1.0 - level) / 2.0
-    lo, hi = np.quantile(stats, [alpha, 1.0 - alpha])
-    return float(lo), float(hi)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        stats = sums[draws].sum(axis=1) / counts[draws].sum(axis=1)
+    return _interval(stats, level)

@@ -1,0 +1,76 @@
+"""The Method contract. Methods are plain classes: they work without the registry, which only names them."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, fields, is_dataclass
+from pathlib import Path
+from typing import Any, Callable, ClassVar, Sequence
+
+from bench.errors import ConfigError
+from bench.types import Episode, Prediction
+
+__all__ = ["Method", "config_from_dict", "config_hash"]
+
+
+class Method:
+    """Base class. Subclasses set ``name``, ``version``, ``tasks`` and a ``Config`` dataclass.
+
+    - ``fit(train, task)`` learns from training episodes (a no-op for filters).
+    - ``predict(episodes)`` returns one :class:`Prediction` per episode, in order.
+    - ``latency_step(episode)`` returns a zero-argument callable doing one real-time update at batch 1, so the
+      runner can time it; ``None`` where the method has no on-line step.
+    - ``torch_model()`` returns ``(module, input_shape)`` for params/FLOPs, or ``None``.
+    Bump ``version`` whenever a change alters what the method outputs: it is part of the store's cell key.
+    """
+
+    name: ClassVar[str] = ""
+    version: ClassVar[str] = "1"
+    tasks: ClassVar[tuple[str, ...]] = ()
+    Config: ClassVar[type] = type(None)
+
+    def __init__(self, config: Any = None, *, seed: int = 0):
+        if config is None:
+            config = self.Config() if self.Config is not type(None) else None
+        self.config = config
+        self.seed = seed
+
+    def fit(self, train: Sequence[Episode], task: str) -> None:
+        """Learn from ``train``. Filters and references need nothing."""
+
+    def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
+        raise NotImplementedError
+
+    def latency_step(self, episode: Episode) -> Callable[[], object] | None:
+        return None
+
+    def torch_model(self) -> tuple[Any, Any] | None:
+        return None
+
+    def save(self, path: Path) -> None:
+        """Stateless methods have nothing to save beyond their config."""
+        Path(path).write_text(json.dumps(self.config_dict(), sort_keys=True))
+
+    def load(self, path: Path) -> None:
+        self.config = config_from_dict(self.Config, json.loads(Path(path).read_text()))
+
+    def config_dict(self) -> dict[str, Any]:
+        return asdict(self.config) if is_dataclass(self.config) else {}
+
+
+def config_from_dict(cls: type, values: dict[str, Any]) -> Any:
+    """Build config dataclass ``cls`` from ``values``; unknown keys are errors, with the known ones listed."""
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"unknown config key(s) {', '.join(unknown)} for {cls.__name__}; "
+                          f"expected some of {', '.join(sorted(known))}")
+    return cls(**values)
+
+
+def config_hash(method: Method) -> str:
+    """12 hex digits identifying (method name, version, resolved config)."""
+    blob = json.dumps({"name": method.name, "version": method.version, "config": method.config_dict()},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]

@@ -1,0 +1,276 @@
+"""The `bench` command: a thin front over the Python API.
+
+    bench ls datasets|baselines|metrics|tasks
+    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--store DIR] [--force]
+    bench suite NAME [--store DIR] [--force]
+    bench leaderboard [--store DIR] [--out DIR] [--print]
+    bench regress [--store DIR] [--baseline FILE] [--update]
+    bench data info NAME [--root DIR]
+    bench score coco-keypoints GT.json RESULTS.json [--json]
+
+User errors print one line (``error: ...``) and exit 2. Heavy modules are imported inside the commands, so
+``bench ls`` stays fast and imports no torch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bench.errors import BenchError
+
+__all__ = ["main"]
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+def _cmd_ls(args) -> int:
+    from rich.table import Table
+
+    if args.what == "tasks":
+        from bench.tasks import TASKS
+
+        table = Table("task", "primary", "metrics", "default split", "status")
+        for t in TASKS.values():
+            table.add_row(t.name, t.primary, ", ".join(m.name for m in t.metrics), t.default_split,
+                          "runnable" if t.runnable else "declared (not runnable yet)")
+    else:
+        from bench import registries
+
+        reg = {"datasets": registries.datasets, "baselines": registries.baselines,
+               "metrics": registries.metrics}[args.what]
+        table = Table("name", "description")
+        for e in reg.entries():
+            table.add_row(e.name, e.description)
+    _console().print(table)
+    return 0
+
+
+def _metrics_table(record, title: str):
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in ("metric", "value", "95% CI", "n", "unit"):
+        table.add_column(col, no_wrap=True)
+    protocols: list[str] = []
+    for m in record.metrics:
+        if m.protocol not in protocols:
+            protocols.append(m.protocol)
+        ci = f"[{m.ci_low:.4f}, {m.ci_high:.4f}]" if m.ci_low is not None else "–"
+        mark = "*" * (protocols.index(m.protocol) + 1)
+        table.add_row(m.name + mark, f"{m.value:.4f}", ci, str(m.n), m.unit)
+    if record.latency is not None:
+        lat = record.latency
+        table.add_row("latency p50 / p95", f"{lat.p50_ms:.3f} / {lat.p95_ms:.3f}", "–",
+                      str(lat.iterations), "ms")
+    notes = ["*" * (i + 1) + " " + p for i, p in enumerate(protocols)]
+    units = sorted({m.unit_of_analysis for m in record.metrics if m.unit_of_analysis})
+    if units:
+        notes.append(f"n: number of bootstrap units ({', '.join(units)})")
+    if record.latency is not None:
+        notes.append(f"latency: {record.latency.what}, {record.latency.warmup} warm-up calls, "
+                     f"{record.latency.threads} thread(s)")
+    table.caption = "\n".join(notes)
+    table.caption_justify = "left"
+    return table
+
+
+def _rel(path: Path) -> str:
+    import os
+
+    rel = os.path.relpath(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
+def _run_one(cell, args, console) -> int:
+    from bench.runner import run_cell
+
+    result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
+                      limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
+                      progress=console.is_terminal)
+    k = result.record.key
+    title = f"{k['method']} on {k['dataset']} ({k['task']}, split {k['split']}, seed {k['seed']})"
+    if result.skipped:
+        console.print(f"[dim]skipped {title}: the store already holds this cell ({result.path}); "
+                      f"--force runs it again[/dim]")
+    console.print(_metrics_table(result.record, title))
+    if not result.skipped:
+        console.print(f"record: {_rel(result.path)}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from bench.runner import Cell
+
+    cell = Cell(method=args.method, dataset=args.dataset, task=args.task, split=args.split, seed=args.seed,
+                limit=args.limit)
+    return _run_one(cell, args, _console())
+
+
+def _cmd_suite(args) -> int:
+    from bench.suites import get_suite
+
+    console = _console()
+    cells = get_suite(args.name)
+    for i, cell in enumerate(cells, start=1):
+        console.rule(f"[{i}/{len(cells)}] {cell.method} · {cell.dataset}")
+        _run_one(cell, args, console)
+    return 0
+
+
+def _cmd_leaderboard(args) -> int:
+    from bench.leaderboard import build, tables
+    from bench.results import Store
+
+    store = Store(args.store)
+    out = Path(args.out) if args.out else store.root.parent
+    console = _console()
+    if args.print:
+        from rich.table import Table
+
+        tabs = tables(store, out)
+        if not tabs:
+            console.print("the store is empty: run `bench suite default` first")
+        for t in tabs:
+            table = Table(*[c for c in t.columns if c != "record"], title=f"{t.task} on {t.dataset}")
+            for row in t.rows:
+                table.add_row(*row[:-1])
+            console.print(table)
+        return 0
+    written = build(store, out)
+    console.print(f"wrote {len(written)} files under {out} from {store.root}")
+    return 0
+
+
+def _cmd_regress(args) -> int:
+    from rich.table import Table
+
+    from bench.regress import DEFAULT_BASELINE, compare, update_baseline
+    from bench.results import Store
+
+    store = Store(args.store)
+    baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
+    console = _console()
+    if args.update:
+        n = update_baseline(store, baseline)
+        console.print(f"baseline {baseline} now tracks {n} metrics from {store.root}")
+        return 0
+    findings = compare(store, baseline)
+    table = Table("cell", "metric", "baseline", "current", "tolerance", "status", title=f"regression gate: {baseline}")
+    for f in findings:
+        colour = {"ok": "green", "improved": "cyan", "regressed": "bold red", "missing": "bold red"}[f.status]
+        table.add_row(f.cell, f.metric, f"{f.baseline:.6g}", "–" if f.current is None else f"{f.current:.6g}",
+                      f"{f.tolerance:.3g} ({f.direction} is better)", f"[{colour}]{f.status}[/{colour}]")
+    console.print(table)
+    failed = [f for f in findings if f.failed]
+    if failed:
+        console.print(f"[bold red]{len(failed)} tracked metric(s) regressed or are missing[/bold red]")
+        return 1
+    console.print(f"[green]all {len(findings)} tracked metrics within tolerance[/green]")
+    return 0
+
+
+def _cmd_data(args) -> int:
+    from rich.table import Table
+
+    from bench.registries import datasets
+
+    info = datasets.get(args.name)(root=args.root).info()
+    table = Table("field", "value", title=f"dataset {info.name}")
+    for field in ("root", "revision", "episodes", "subjects", "classes", "frames", "fps", "synthetic", "splits"):
+        value = getattr(info, field)
+        if isinstance(value, tuple):
+            value = f"{len(value)}: " + ", ".join(str(v) for v in value[:12]) + (" ..." if len(value) > 12 else "")
+        table.add_row(field, str(value))
+    _console().print(table)
+    return 0
+
+
+def _cmd_score(args) -> int:
+    try:
+        from bench.score import SCORERS, format_text
+    except ImportError as exc:
+        raise BenchError(f"scoring is not available in this install ({exc})") from None
+    if args.metric not in SCORERS:
+        raise BenchError(f"unknown scorer {args.metric!r} (scorers: {', '.join(SCORERS)})")
+    stats = SCORERS[args.metric](Path(args.gt), Path(args.results))
+    print(json.dumps(stats, indent=2) if args.json else format_text(stats))
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bench", description="hri-bench: benchmark harness for perceiving people in HRI")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    ls = sub.add_parser("ls", help="list registered datasets, baselines, metrics or tasks")
+    ls.add_argument("what", choices=["datasets", "baselines", "metrics", "tasks"])
+    ls.set_defaults(fn=_cmd_ls)
+
+    def store_opts(sp):
+        sp.add_argument("--store", default=None, help="results store folder (default leaderboards/results)")
+        sp.add_argument("--force", action="store_true", help="run cells again even if the store holds them")
+
+    run = sub.add_parser("run", help="run one cell and store its record")
+    run.add_argument("method")
+    run.add_argument("dataset")
+    run.add_argument("--task", default=None, help="task (default: the method's only task)")
+    run.add_argument("--split", default=None, help="split protocol (default: the task's)")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
+    run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
+    store_opts(run)
+    run.set_defaults(fn=_cmd_run)
+
+    suite = sub.add_parser("suite", help="run a declared list of cells")
+    suite.add_argument("name")
+    store_opts(suite)
+    suite.set_defaults(fn=_cmd_suite)
+
+    lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
+    lb.add_argument("--store", default=None)
+    lb.add_argument("--out", default=None, help="output folder (default: the store's parent)")
+    lb.add_argument("--print", action="store_true", help="print the tables instead of writing files")
+    lb.set_defaults(fn=_cmd_leaderboard)
+
+    rg = sub.add_parser("regress", help="compare the store with the baseline; exit 1 on a regression")
+    rg.add_argument("--store", default=None)
+    rg.add_argument("--baseline", default=None, help="baseline JSON (default leaderboards/baseline.json)")
+    rg.add_argument("--update", action="store_true", help="rewrite the baseline from the store")
+    rg.set_defaults(fn=_cmd_regress)
+
+    data = sub.add_parser("data", help="dataset tools")
+    dsub = data.add_subparsers(dest="data_command", required=True, metavar="SUBCOMMAND")
+    info = dsub.add_parser("info", help="episodes, subjects, classes, frames and revision of a dataset")
+    info.add_argument("name")
+    info.add_argument("--root", default=None)
+    info.set_defaults(fn=_cmd_data)
+
+    sc = sub.add_parser("score", help="score standard files, e.g. COCO keypoint GT and results JSON")
+    sc.add_argument("metric", help="coco-keypoints")
+    sc.add_argument("gt")
+    sc.add_argument("results")
+    sc.add_argument("--json", action="store_true")
+    sc.set_defaults(fn=_cmd_score)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except BenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted; the store keeps only complete records", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,192 @@
+"""What every dataset adapter shares: the data root, revisions, split protocols, safe pickles, resampling."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from bench.errors import ConfigError, DatasetError
+from bench.types import Episode
+
+__all__ = ["Dataset", "DatasetInfo", "SplitProtocol", "data_root", "file_revision", "safe_pickle_load",
+           "resample_episode", "REPO_ROOT"]
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SAMPLES = REPO_ROOT / "datasets" / "samples"
+
+
+def data_root(name: str, root: str | os.PathLike[str] | None = None) -> Path:
+    """Where dataset ``name`` lives: ``root`` if given, else ``$BENCH_DATA/<name>``, else the shipped sample."""
+    if root is not None:
+        path = Path(root)
+    elif os.environ.get("BENCH_DATA"):
+        path = Path(os.environ["BENCH_DATA"]) / name
+    else:
+        path = SAMPLES / name
+    if not path.is_dir():
+        raise DatasetError(f"dataset folder for {name!r} not found; pass --data-root DIR or set BENCH_DATA "
+                           f"(see datasets/{name}/README.md)", path=path)
+    return path
+
+
+def file_revision(paths: Iterable[Path], base: Path) -> str:
+    """A content hash of the files an adapter read (names relative to ``base`` and bytes), 12 hex digits."""
+    h = hashlib.sha256()
+    for p in sorted(paths):
+        h.update(str(p.relative_to(base)).encode())
+        h.update(b"\0")
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+class _RestrictedUnpickler(pickle.Unpickler):
+    """Allows numpy arrays and plain containers only; anything else could run code on load."""
+
+    _ALLOWED = {
+        ("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
+        ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
+        ("numpy._core.multiarray", "scalar"), ("builtins", "dict"), ("builtins", "list"), ("builtins", "tuple"),
+        ("builtins", "set"), ("builtins", "frozenset"), ("builtins", "str"), ("builtins", "bytes"),
+        ("builtins", "int"), ("builtins", "float"), ("builtins", "complex"), ("builtins", "bool"),
+        ("collections", "OrderedDict"), ("_codecs", "encode"),
+    }
+
+    def find_class(self, module: str, name: str):  # noqa: D401 - pickle API
+        if (module, name) in self._ALLOWED:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"refused to load {module}.{name}")
+
+
+def safe_pickle_load(path: Path) -> object:
+    """Load a data pickle with a restricted unpickler (numpy arrays and plain containers only)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"cannot read pickle: {exc.strerror}", path=path) from None
+    try:
+        return _RestrictedUnpickler(io.BytesIO(data), encoding="latin1").load()
+    except pickle.UnpicklingError as exc:
+        if str(exc).startswith("refused"):
+            raise DatasetError(f"expected a data pickle of numpy arrays and plain containers: {exc}",
+                               path=path) from None
+        raise DatasetError(f"expected a readable pickle, it is truncated or corrupt ({exc})", path=path) from None
+    except (EOFError, ValueError, TypeError, IndexError, AttributeError, ImportError) as exc:
+        raise DatasetError(f"expected a readable pickle, it is truncated or corrupt ({type(exc).__name__}: {exc})",
+                           path=path) from None
+
+
+@dataclass(frozen=True, slots=True)
+class SplitProtocol:
+    """A split as data: which episode ids train and which test. ``description`` says where it comes from."""
+
+    name: str
+    description: str
+    assign: Callable[[Sequence[Episode]], tuple[list[Episode], list[Episode]]]  # episodes -> (train, test)
+
+
+@dataclass(frozen=True, slots=True)
+class DatasetInfo:
+    """What ``bench data info`` prints."""
+
+    name: str
+    root: str
+    revision: str
+    episodes: int
+    subjects: tuple[str, ...]
+    classes: tuple[str, ...]
+    frames: int
+    fps: tuple[float, ...]
+    synthetic: bool
+    splits: tuple[str, ...]
+
+
+class Dataset:
+    """Base class of adapters. Subclasses set ``name`` and ``description`` and implement ``_load``.
+
+    ``load()`` reads everything once and caches the episodes; ``revision`` is the content hash of what it read.
+    """
+
+    name: str = ""
+    description: str = ""
+    synthetic: bool = False
+
+    def __init__(self, root: str | os.PathLike[str] | None = None):
+        self.root = data_root(self.name, root)
+        self._episodes: list[Episode] | None = None
+        self._files: list[Path] = []
+
+    # -- subclass API -------------------------------------------------------------------------------------------
+    def _load(self) -> list[Episode]:
+        raise NotImplementedError
+
+    def split_protocols(self) -> Mapping[str, SplitProtocol]:
+        return {"all": SplitProtocol("all", "every episode is a test episode (no training)",
+                                     lambda eps: ([], list(eps)))}
+
+    # -- public API ---------------------------------------------------------------------------------------------
+    def _read(self, path: Path) -> Path:
+        """Record that ``path`` is part of the revision (adapters call it for every file they read)."""
+        self._files.append(path)
+        return path
+
+    def episodes(self) -> list[Episode]:
+        if self._episodes is None:
+            self._files = []
+            eps = self._load()
+            if not eps:
+                raise DatasetError(f"no {self.name} episodes found; expected the layout in datasets/{self.name}/README.md",
+                                   path=self.root)
+            self._episodes = eps
+        return self._episodes
+
+    @property
+    def revision(self) -> str:
+        self.episodes()
+        return file_revision(set(self._files), self.root)
+
+    def split(self, name: str) -> tuple[list[Episode], list[Episode]]:
+        protocols = self.split_protocols()
+        if name not in protocols:
+            raise ConfigError(f"dataset {self.name!r} has no split {name!r}; expected one of {', '.join(protocols)}")
+        return protocols[name].assign(self.episodes())
+
+    def info(self) -> DatasetInfo:
+        eps = self.episodes()
+        classes = sorted({v for e in eps for k, v in e.labels.items() if k in ("action", "class", "genre")})
+        return DatasetInfo(
+            name=self.name, root=str(self.root), revision=self.revision, episodes=len(eps),
+            subjects=tuple(sorted({e.subject for e in eps if e.subject})), classes=tuple(classes),
+            frames=sum(e.num_frames for e in eps), fps=tuple(sorted({e.fps for e in eps})),
+            synthetic=self.synthetic, splits=tuple(self.split_protocols()),
+        )
+
+
+def resample_episode(ep: Episode, fps: float) -> Episode:
+    """Linearly interpolate the per-frame 3D joints to ``fps`` (as D-LSAM's loader does with interp1d).
+
+    Only ``joints3d`` and ``confidence`` are carried over; streams are built after resampling.
+    """
+    if ep.joints3d is None:
+        raise ConfigError(f"episode {ep.id!r} has no 3D joints to resample")
+    if fps <= 0:
+        raise ConfigError(f"fps must be positive, got {fps}")
+    if abs(ep.fps - fps) < 1e-9:
+        return ep
+    t_src = np.arange(ep.num_frames) / ep.fps
+    n_out = int(np.floor(t_src[-1] * fps + 1e-9)) + 1
+    t_out = np.arange(n_out) / fps
+    flat = ep.joints3d.reshape(ep.num_frames, -1)                          # (T, J*3)
+    out = np.stack([np.interp(t_out, t_src, flat[:, c]) for c in range(flat.shape[1])], axis=1)
+    conf = None
+    if ep.confidence is not None:
+        conf = np.stack([np.interp(t_out, t_src, ep.confidence[:, j]) for j in range(ep.confidence.shape[1])], axis=1)
+    from dataclasses import replace
+    return replace(ep, fps=float(fps), joints3d=out.reshape(n_out, *ep.joints3d.shape[1:]), confidence=conf,
+                   meta={**ep.meta, "resampled_from_fps": ep.fps})

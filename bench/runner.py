@@ -1,0 +1,151 @@
+"""Run one cell (task, dataset, split, method, seed): load, fit, predict, score, time, store.
+
+>>> from bench.runner import run_cell                                    # doctest: +SKIP
+>>> result = run_cell("ekf", "aistpp", task="fusion")                   # doctest: +SKIP
+>>> result.record.metric("mpjpe@100ms").value                            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from bench.baselines.base import Method, config_hash
+from bench.errors import ConfigError, MethodError
+from bench.metrics.latency import measure_latency
+from bench.provenance import collect
+from bench.registries import baselines, datasets
+from bench.results import SCHEMA_VERSION, Store, cell_stem
+from bench.tasks import get_task, task_impl
+from bench.types import Episode, Prediction, RunRecord
+
+__all__ = ["Cell", "CellResult", "run_cell", "resolve_task"]
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    """The unit of scheduling."""
+
+    method: str
+    dataset: str
+    task: str | None = None      # None: the method's only task
+    split: str | None = None     # None: the task's default split
+    seed: int = 0
+    limit: int | None = None     # first K test episodes only (smoke runs); part of the key
+
+
+@dataclass(frozen=True, slots=True)
+class CellResult:
+    record: RunRecord
+    path: Path
+    skipped: bool                 # True when the store already held a record with this key
+
+
+@dataclass(frozen=True, slots=True)
+class LatencyProtocol:
+    warmup: int = 10
+    iterations: int = 100
+    threads: int = 1              # batch 1 on one thread: comparable across machines with more cores
+
+
+def resolve_task(method_cls: type[Method], task: str | None) -> str:
+    if task is None:
+        if len(method_cls.tasks) != 1:
+            raise ConfigError(f"method {method_cls.name!r} supports tasks {', '.join(method_cls.tasks)}; "
+                              f"choose one with --task")
+        return method_cls.tasks[0]
+    get_task(task)
+    if task not in method_cls.tasks:
+        raise ConfigError(f"method {method_cls.name!r} does not support task {task!r} "
+                          f"(it supports: {', '.join(method_cls.tasks)})")
+    return task
+
+
+def _progress(enabled: bool):
+    if not enabled:
+        return nullcontext(None)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    transient=True)
+
+
+def _predict(method: Method, episodes: Sequence[Episode], progress) -> list[Prediction]:
+    if progress is None:
+        preds = method.predict(episodes)
+    else:
+        bar = progress.add_task(f"{method.name}: predict", total=len(episodes))
+        preds = []
+        for ep in episodes:
+            preds.extend(method.predict([ep]))
+            progress.advance(bar)
+    if len(preds) != len(episodes):
+        raise MethodError(f"method {method.name!r} returned {len(preds)} predictions for {len(episodes)} episodes")
+    for ep, p in zip(episodes, preds):
+        if p.episode_id != ep.id:
+            raise MethodError(f"method {method.name!r} returned predictions out of order: "
+                              f"expected {ep.id!r}, got {p.episode_id!r}")
+    return preds
+
+
+def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
+             limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
+             data_root: str | Path | None = None, progress: bool = False,
+             latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
+    """Run one cell and store its record atomically; skip it when the store has a record with the same key."""
+    t_start = time.perf_counter()
+    store = store if isinstance(store, Store) else Store(store)
+    method_cls = baselines.get(method)
+    task_name = resolve_task(method_cls, task)
+    spec = get_task(task_name)
+    impl = task_impl(task_name)
+    ds = datasets.get(dataset)(root=data_root)
+    split_name = split or spec.default_split
+    train, test = ds.split(split_name)
+    if limit is not None:
+        if limit < 1:
+            raise ConfigError(f"--limit must be at least 1, got {limit}")
+        test = test[:limit]
+    if not test:
+        raise ConfigError(f"split {split_name!r} of dataset {dataset!r} has no test episodes")
+    model = method_cls(seed=seed)
+    key = {
+        "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
+        "method": method_cls.name, "method_version": method_cls.version, "config_hash": config_hash(model),
+        "seed": seed, "protocol_hash": impl.protocol_hash(), "limit": limit,
+    }
+    stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed)
+    if not force and store.matches(stem, key):
+        return CellResult(store.get(stem), store.record_path(stem), skipped=True)  # type: ignore[arg-type]
+
+    test_eps = impl.prepare(test, seed)
+    with _progress(progress) as bar:
+        if train:
+            model.fit(impl.prepare(train, seed), task_name)
+        preds = _predict(model, test_eps, bar)
+    metrics = impl.score(test_eps, preds, seed)
+
+    lat = None
+    step = model.latency_step(test_eps[0])
+    if step is not None:
+        lat = measure_latency(step, warmup=latency.warmup, iterations=latency.iterations, threads=latency.threads,
+                              what=f"{method_cls.name}: one real-time step, batch 1")
+    complexity: dict[str, float] = {}
+    tm = model.torch_model()
+    if tm is not None:
+        from bench.metrics.complexity import complexity as measure  # torch only when a method has a model
+
+        module, input_shape = tm
+        complexity = {k: float(v) for k, v in measure(module, input_shape).items()}
+
+    pred_ref = store.write_predictions(stem, preds)
+    record = RunRecord(
+        schema_version=SCHEMA_VERSION, key=key, metrics=tuple(metrics), latency=lat, complexity=complexity,
+        provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
+        synthetic=ds.synthetic, n_episodes=len(test),
+    )
+    path = store.write_record(stem, record)
+    return CellResult(record, path, skipped=False)

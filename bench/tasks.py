@@ -1,0 +1,180 @@
+"""The five tasks: what a method reads, what is scored, which metrics (primary first) and the default split.
+
+A task implementation turns loaded episodes into the episodes a method sees (``prepare``) and scores the
+method's predictions against them (``score``). Only the task decides which metric functions to call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field, replace
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from bench.datasets.base import resample_episode
+from bench.datasets.synthetic.sensors import SmartphoneFullBody, VRUpperBody
+from bench.errors import ConfigError, MethodError
+from bench.metrics.bootstrap import bootstrap_mean_ci
+from bench.metrics.pose3d import per_joint_errors
+from bench.types import Episode, MetricSpec, MetricValue, Prediction, Task
+
+__all__ = ["TASKS", "TaskImpl", "FusionProtocol", "FusionTask", "get_task", "task_impl"]
+
+
+def _spec(name: str, direction: str, unit: str, description: str) -> MetricSpec:
+    return MetricSpec(name, direction, unit, description)  # type: ignore[arg-type]
+
+
+TASKS: dict[str, Task] = {
+    "keypoints2d": Task(
+        "keypoints2d", "2D keypoints of every person in an image",
+        inputs=("frames", "boxes"), targets=("joints2d",), prediction=("joints2d", "scores"),
+        metrics=(_spec("oks_ap", "higher", "fraction", "COCO OKS AP@[.5:.95], maxDets 20"),
+                 _spec("pckh@0.5", "higher", "%", "PCKh at 0.5 head size")),
+        primary="oks_ap", default_split="test", runnable=False),
+    "tracking": Task(
+        "tracking", "per-frame poses with track ids, and action segments",
+        inputs=("frames",), targets=("joints2d", "track_ids"), prediction=("joints2d", "track_ids"),
+        metrics=(_spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5 (PoseTrack poseval)"),),
+        primary="mota_joint", default_split="test", runnable=False),
+    "fusion": Task(
+        "fusion", "full-body 3D now, from a real-time upper-body stream and a delayed full-body stream",
+        inputs=("streams",), targets=("joints3d",), prediction=("joints3d",),
+        metrics=(_spec("mpjpe@100ms", "lower", "m", "MPJPE, absolute (world frame), all joints, 100 ms delay"),
+                 _spec("mpjpe@400ms", "lower", "m", "MPJPE, absolute (world frame), all joints, 400 ms delay"),
+                 _spec("mpjpe_unseen@100ms", "lower", "m", "MPJPE over joints the real-time stream does not see"),
+                 _spec("mpjpe_unseen@400ms", "lower", "m", "MPJPE over joints the real-time stream does not see")),
+        primary="mpjpe@100ms", default_split="all"),
+    "joint-angles": Task(
+        "joint-angles", "hip and knee angles from a noisy RGB-D skeleton with confidences",
+        inputs=("joints3d", "confidence"), targets=("angles",), prediction=("angles",),
+        metrics=(_spec("angle_rmse", "lower", "deg", "RMSE of hip and knee angles, mean over angles"),),
+        primary="angle_rmse", default_split="loso", runnable=False),
+    "action": Task(
+        "action", "class label of a skeleton sequence or video",
+        inputs=("joints3d", "frames"), targets=("labels",), prediction=("label",),
+        metrics=(_spec("accuracy", "higher", "fraction", "top-1 accuracy"),),
+        primary="accuracy", default_split="loso", runnable=False),
+}
+
+
+def get_task(name: str) -> Task:
+    if name not in TASKS:
+        import difflib
+        close = difflib.get_close_matches(name, list(TASKS), n=2, cutoff=0.5)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise ConfigError(f"unknown task {name!r}{hint} (tasks: {', '.join(TASKS)})")
+    return TASKS[name]
+
+
+class TaskImpl(Protocol):
+    spec: Task
+
+    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]: ...
+
+    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]: ...
+
+    def protocol_hash(self) -> str: ...
+
+
+@dataclass(frozen=True, slots=True)
+class FusionProtocol:
+    """Paper 001's protocol: 30 fps, 30 past frames before scoring starts, delays of 100 and 400 ms."""
+
+    fps: float = 30.0                                   # every sequence is resampled to this rate
+    delays: tuple[float, ...] = (0.1, 0.4)              # seconds of full-body stream delay
+    past_frames: int = 30                               # frames of history before the first scored frame
+    segment_frames: int = 30                            # bootstrap unit: 1 s segments of scored frames
+    upper: VRUpperBody = field(default_factory=VRUpperBody)
+    full: SmartphoneFullBody = field(default_factory=SmartphoneFullBody)
+    bootstrap_resamples: int = 1000
+
+
+def _ms(delay: float) -> str:
+    return f"{int(round(delay * 1000))}ms"
+
+
+class FusionTask:
+    """Simulates the two streams from ground truth (where the data has none) and scores MPJPE per delay."""
+
+    spec = TASKS["fusion"]
+
+    def __init__(self, protocol: FusionProtocol | None = None):
+        self.protocol = protocol or FusionProtocol()
+        names = {m.name for m in self.spec.metrics}
+        for d in self.protocol.delays:
+            if f"mpjpe@{_ms(d)}" not in names:
+                raise ConfigError(f"fusion protocol delay {d} s has no declared metric mpjpe@{_ms(d)}")
+
+    def protocol_hash(self) -> str:
+        blob = json.dumps({"task": "fusion", "v": 1, **asdict(self.protocol)}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
+        """One episode per (sequence, delay), resampled to the protocol rate, with 'upper' and 'full' streams."""
+        out = []
+        for ep in episodes:
+            base = resample_episode(ep, self.protocol.fps)
+            if base.num_frames <= self.protocol.past_frames:
+                raise ConfigError(f"episode {ep.id!r} has {base.num_frames} frames at {self.protocol.fps} fps; "
+                                  f"the fusion protocol needs more than {self.protocol.past_frames}")
+            for d in self.protocol.delays:
+                upper = self.protocol.upper.stream(base, seed)
+                full = replace(self.protocol.full, delay=d).stream(base, seed)
+                out.append(replace(base, id=f"{ep.id}@{_ms(d)}", streams=(upper, full),
+                                   labels={**base.labels, "delay": _ms(d), "source_episode": ep.id}))
+        return out
+
+    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
+        by_id = {p.episode_id: p for p in predictions}
+        start = self.protocol.past_frames
+        seg = self.protocol.segment_frames
+        results = []
+        for d in self.protocol.delays:
+            tag = _ms(d)
+            eps = [e for e in episodes if e.labels.get("delay") == tag]
+            for metric, subset in (("mpjpe", "all"), ("mpjpe_unseen", "unseen")):
+                sums, counts = [], []
+                for ep in eps:
+                    pred = by_id.get(ep.id)
+                    if pred is None or pred.joints3d is None:
+                        raise MethodError(f"no joints3d prediction for episode {ep.id!r}")
+                    if pred.joints3d.shape != ep.joints3d.shape:
+                        raise MethodError(f"episode {ep.id!r}: expected a prediction of shape {ep.joints3d.shape}, "
+                                          f"got {pred.joints3d.shape}")
+                    joints = np.arange(ep.skeleton.num_joints)
+                    if subset == "unseen":
+                        joints = np.setdiff1d(joints, ep.stream("upper").joint_index)
+                    try:
+                        err = per_joint_errors(pred.joints3d[start:, joints], ep.joints3d[start:, joints])  # (N, Js)
+                    except Exception as exc:
+                        raise MethodError(f"episode {ep.id!r}: {exc}") from None
+                    for s in range(0, err.shape[0], seg):
+                        block = err[s : s + seg]
+                        sums.append(block.sum())
+                        counts.append(block.size)
+                sums_a, counts_a = np.asarray(sums), np.asarray(counts)
+                value = float(sums_a.sum() / counts_a.sum())
+                lo, hi = bootstrap_mean_ci(sums_a, counts_a, seed=seed, resamples=self.protocol.bootstrap_resamples)
+                spec = next(m for m in self.spec.metrics if m.name == f"{metric}@{tag}")
+                results.append(MetricValue(
+                    name=spec.name, value=value, direction=spec.direction, unit=spec.unit, n=len(sums_a),
+                    ci_low=lo, ci_high=hi, unit_of_analysis=f"{seg / self.protocol.fps:g} s segment",
+                    protocol=(f"absolute (world frame, no root alignment); "
+                              f"{'all joints' if subset == 'all' else 'joints outside the real-time stream'}; "
+                              f"frames from {start} on at {self.protocol.fps:g} fps; mean over frames x joints"),
+                ))
+        order = {m.name: i for i, m in enumerate(self.spec.metrics)}
+        return sorted(results, key=lambda m: order[m.name])
+
+
+_IMPLS = {"fusion": FusionTask}
+
+
+def task_impl(name: str) -> TaskImpl:
+    spec = get_task(name)
+    if name not in _IMPLS:
+        raise ConfigError(f"task {name!r} is declared but not runnable yet (runnable: {', '.join(_IMPLS)})")
+    return _IMPLS[spec.name]()

@@ -1,0 +1,55 @@
+"""End to end through the real console script on the shipped data."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+BENCH = Path(sys.executable).with_name("bench")
+
+
+def _bench(*args, cwd=None):
+    env = {**os.environ, "COLUMNS": "120"}
+    return subprocess.run([str(BENCH), *args], capture_output=True, text=True, timeout=300, cwd=cwd, env=env)
+
+
+def test_bench_run_ekf_prints_both_delays(tmp_path):
+    out = _bench("run", "ekf", "aistpp", "--task", "fusion", "--store", str(tmp_path / "s"))
+    assert out.returncode == 0, out.stderr
+    assert "mpjpe@100ms" in out.stdout and "mpjpe@400ms" in out.stdout and "latency p50" in out.stdout
+    assert (tmp_path / "s" / "records" / "fusion__aistpp__all__ekf__seed0.json").is_file()
+    again = _bench("run", "ekf", "aistpp", "--task", "fusion", "--store", str(tmp_path / "s"))
+    assert again.returncode == 0 and "skipped" in again.stdout
+
+
+def test_user_errors_are_one_line_and_exit_2(tmp_path):
+    cases = [
+        (("run", "ekff", "aistpp"), "did you mean 'ekf'"),
+        (("run", "ekf", "aistp"), "did you mean 'aistpp'"),
+        (("run", "ekf", "aistpp", "--task", "action"), "does not support task 'action'"),
+        (("run", "ekf", "aistpp", "--split", "nope"), "has no split 'nope'"),
+        (("run", "ekf", "aistpp", "--data-root", str(tmp_path / "none")), "not found"),
+        (("data", "info", "aistpp", "--root", str(tmp_path)), "expected a keypoints3d/ folder"),
+    ]
+    for args, message in cases:
+        out = _bench(*args, "--store", str(tmp_path / "s")) if args[0] == "run" else _bench(*args)
+        assert out.returncode == 2, (args, out.stdout, out.stderr)
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], (args, out.stderr)
+
+
+def test_suite_leaderboard_and_regress_end_to_end(tmp_path):
+    store, out = tmp_path / "s", tmp_path / "lb"
+    assert _bench("suite", "default", "--store", str(store)).returncode == 0
+    lb = _bench("leaderboard", "--store", str(store), "--out", str(out))
+    assert lb.returncode == 0 and (out / "README.md").is_file()
+    printed = _bench("leaderboard", "--store", str(store), "--print")
+    assert "hold-last" in printed.stdout and "ekf" in printed.stdout
+    base = tmp_path / "baseline.json"
+    assert _bench("regress", "--store", str(store), "--baseline", str(base), "--update").returncode == 0
+    assert _bench("regress", "--store", str(store), "--baseline", str(base)).returncode == 0
+
+
+def test_data_info_prints_revision():
+    out = _bench("data", "info", "aistpp")
+    assert out.returncode == 0 and "revision" in out.stdout and "720" in out.stdout

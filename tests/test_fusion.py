@@ -1,0 +1,112 @@
+"""The fusion vertical slice on the real AIST++ sequence: streams, causality, and the EKF against hold-last."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bench.baselines.ekf import EKF, ConstantVelocityFilter, EKFConfig
+from bench.baselines.hold_last import HoldLast
+from bench.datasets.synthetic.sensors import SmartphoneFullBody
+from bench.tasks import FusionProtocol, FusionTask
+
+
+@pytest.fixture(scope="module")
+def default_run(aistpp_episodes):
+    task = FusionTask()
+    eps = task.prepare(aistpp_episodes, seed=0)
+    scores = {m.name: {s.name: s.value for s in task.score(eps, m().predict(eps), seed=0)} for m in (HoldLast, EKF)}
+    return task, eps, scores
+
+
+def test_streams_follow_the_protocol(default_run):
+    task, eps, _ = default_run
+    assert [e.labels["delay"] for e in eps] == ["100ms", "400ms"]
+    for ep in eps:
+        assert ep.fps == 30.0 and ep.num_frames == 360
+        up, full = ep.stream("upper"), ep.stream("full")
+        assert up.delay == 0.0 and len(up.joint_index) == 13 and full.joints.shape == (360, 17, 3)
+        # the headset is accurate, the phone noisier
+        up_err = np.linalg.norm(up.joints - ep.joints3d[:, list(up.joint_index)], axis=-1).mean()
+        full_err = np.linalg.norm(full.joints - ep.joints3d, axis=-1).mean()
+        assert up_err < 0.012 < 0.03 < full_err
+    assert eps[0].stream("full").delay == pytest.approx(0.1) and eps[1].stream("full").delay == pytest.approx(0.4)
+
+
+def test_streams_are_seeded(aistpp_episodes):
+    a = FusionTask().prepare(aistpp_episodes, seed=3)[0].stream("full").joints
+    b = FusionTask().prepare(aistpp_episodes, seed=3)[0].stream("full").joints
+    c = FusionTask().prepare(aistpp_episodes, seed=4)[0].stream("full").joints
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+@pytest.mark.parametrize("method", [HoldLast, EKF])
+def test_methods_are_causal(default_run, method):
+    """Changing what arrives after frame k must not change the output at frame k."""
+    _, eps, _ = default_run
+    ep = eps[1]  # 400 ms: 12 frames of delay
+    k = 200
+    base = method().predict([ep])[0].joints3d
+    up, full = ep.stream("upper"), ep.stream("full")
+    up2 = replace(up, joints=up.joints.copy())
+    full2 = replace(full, joints=full.joints.copy())
+    up2.joints[k + 1:] += 1.0
+    full2.joints[k - 12 + 1:] += 1.0      # full-body frames that arrive after frame k
+    changed = method().predict([replace(ep, streams=(up2, full2))])[0].joints3d
+    np.testing.assert_allclose(changed[: k + 1], base[: k + 1], atol=1e-12)
+    assert not np.allclose(changed[k + 1:], base[k + 1:])
+
+
+def test_ekf_beats_hold_last_with_an_accurate_full_body_stream(aistpp_episodes):
+    """With a precise (1 mm) delayed stream, extrapolating by the constant-velocity model beats holding."""
+    task = FusionTask(FusionProtocol(full=SmartphoneFullBody(noise_std=0.001, drift_std=0.0)))
+    eps = task.prepare(aistpp_episodes, seed=0)
+    hold = {m.name: m.value for m in task.score(eps, HoldLast().predict(eps), 0)}
+    ekf = {m.name: m.value for m in task.score(eps, EKF().predict(eps), 0)}
+    assert ekf["mpjpe@100ms"] < hold["mpjpe@100ms"]
+    assert ekf["mpjpe_unseen@100ms"] < 0.8 * hold["mpjpe_unseen@100ms"]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "finding, not a bug: with the default phone model (3 cm white + 2 cm drifting error per axis) the "
+    "constant-velocity EKF loses to hold-last at 100 ms on this sequence, because velocity estimated from a "
+    "noisy 30 fps stream makes extrapolation worse than holding; strict, so it fails loudly if that changes"))
+def test_ekf_beats_hold_last_at_100ms_default_sensors(default_run):
+    _, _, scores = default_run
+    assert scores["ekf"]["mpjpe@100ms"] < scores["hold-last"]["mpjpe@100ms"]
+
+
+def test_both_delays_are_reported_and_400ms_is_harder(default_run):
+    _, _, scores = default_run
+    for method in ("hold-last", "ekf"):
+        s = scores[method]
+        assert set(s) == {"mpjpe@100ms", "mpjpe@400ms", "mpjpe_unseen@100ms", "mpjpe_unseen@400ms"}
+        assert 0 < s["mpjpe@100ms"] < s["mpjpe@400ms"] < 1.0
+
+
+def test_filter_converges_on_a_constant_velocity_track():
+    """A joint moving at constant velocity with small noise: the velocity converges to the truth when the
+    filter is told the motion is nearly unaccelerated (small accel_psd)."""
+    rng = np.random.default_rng(0)
+    dt, v = 1 / 30, np.array([0.5, -0.2, 0.1])
+    f = ConstantVelocityFilter(1, dt, EKFConfig(accel_psd=0.01))
+    for k in range(120):
+        if k:
+            f.predict()
+        f.update(np.array([0]), (v * k * dt + rng.normal(0, 0.002, 3))[None], 0.002)
+    np.testing.assert_allclose(f.x[0, :, 1], v, atol=0.02)
+
+
+def test_nan_measurements_are_skipped():
+    f = ConstantVelocityFilter(2, 1 / 30, EKFConfig())
+    f.update(np.array([0, 1]), np.array([[0.0, 0, 0], [np.nan, 0, 0]]), 0.01)
+    assert f.seen.tolist() == [True, False]
+    assert np.isnan(f.positions()[1]).all()
+
+
+def test_ekf_config_rejects_bad_values():
+    from bench.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="accel_psd must be a positive number"):
+        EKFConfig(accel_psd=-1.0)

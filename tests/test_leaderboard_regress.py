@@ -1,0 +1,75 @@
+import json
+from dataclasses import replace
+
+import pytest
+
+from bench.cli import main
+from bench.leaderboard import build
+from bench.regress import compare, update_baseline
+from bench.results import record_from_json
+from bench.runner import run_cell
+
+
+@pytest.fixture
+def filled(store):
+    run_cell("hold-last", "aistpp", store=store)
+    run_cell("ekf", "aistpp", store=store)
+    return store
+
+
+def test_leaderboard_is_byte_identical_when_regenerated(filled, tmp_path):
+    out = tmp_path / "lb"
+    first = {p.name: p.read_bytes() for p in build(filled, out)}
+    second = {p.name: p.read_bytes() for p in build(filled, out)}
+    assert first == second and set(first) == {"README.md", "fusion__aistpp.csv"}
+    text = first["README.md"].decode()
+    assert "| 1 | hold-last |" in text or "| 1 | ekf |" in text
+    assert "Reported in the papers (fusion)" in text and "paper 001 (D-LSAM), Table 2" in text
+    assert "| real |" in text and "records/fusion__aistpp__all__ekf__seed0.json" in text
+
+
+def test_leaderboard_ranks_by_primary_metric(filled, tmp_path):
+    build(filled, tmp_path)
+    rows = [line for line in (tmp_path / "README.md").read_text().splitlines() if line.startswith("| 1 |")]
+    best = min(("hold-last", "ekf"), key=lambda m: filled.get(f"fusion__aistpp__all__{m}__seed0").metric("mpjpe@100ms").value)
+    assert rows[0].startswith(f"| 1 | {best} |")
+
+
+def test_regress_passes_on_same_store_and_fails_on_a_worse_record(filled, tmp_path):
+    baseline = tmp_path / "baseline.json"
+    n = update_baseline(filled, baseline)
+    assert n == 8
+    assert not any(f.failed for f in compare(filled, baseline))
+    assert main(["regress", "--store", str(filled.root), "--baseline", str(baseline)]) == 0
+
+    path = filled.record_path("fusion__aistpp__all__ekf__seed0")
+    rec = record_from_json(path.read_text(), path)
+    worse = tuple(replace(m, value=m.value * 1.5) if m.name == "mpjpe@100ms" else m for m in rec.metrics)
+    filled.write_record(path.stem, replace(rec, metrics=worse))
+    findings = compare(filled, baseline)
+    assert [(f.cell, f.metric) for f in findings if f.failed] == [("fusion__aistpp__all__ekf__seed0", "mpjpe@100ms")]
+    assert main(["regress", "--store", str(filled.root), "--baseline", str(baseline)]) == 1
+
+
+def test_regress_fails_on_a_missing_cell_and_bad_baseline(filled, tmp_path):
+    baseline = tmp_path / "baseline.json"
+    update_baseline(filled, baseline)
+    filled.record_path("fusion__aistpp__all__ekf__seed0").unlink()
+    assert any(f.status == "missing" for f in compare(filled, baseline))
+    baseline.write_text(json.dumps({"schema_version": 1, "cells": {"c": {"m": {"value": 1}}}}))
+    assert main(["regress", "--store", str(filled.root), "--baseline", str(baseline)]) == 2
+
+
+def test_committed_leaderboards_are_what_the_committed_store_regenerates(tmp_path):
+    import shutil
+
+    from bench.results import DEFAULT_STORE, Store
+
+    committed = DEFAULT_STORE.parent
+    shutil.copytree(DEFAULT_STORE, tmp_path / DEFAULT_STORE.name)   # same relative links as the committed files
+    written = build(Store(tmp_path / DEFAULT_STORE.name), tmp_path)
+    expected = {p.name for p in committed.glob("*__*.csv")} | {"README.md"}
+    assert {p.name for p in written} == expected
+    for name in expected:
+        assert (committed / name).read_bytes() == (tmp_path / name).read_bytes(), \
+            f"leaderboards/{name} is stale: run `bench leaderboard`"

@@ -1,0 +1,91 @@
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from bench.errors import RegistryError
+from bench.registry import Registry, reset_plugins_for_tests
+
+
+def test_register_get_and_duplicate():
+    r: Registry = Registry("widget")
+
+    @r.register("spanner", description="turns nuts")
+    class Spanner:
+        pass
+
+    assert r.get("spanner") is Spanner
+    with pytest.raises(RegistryError, match="already registered"):
+        r.register("spanner", object())
+
+
+def test_unknown_name_suggests_close_match():
+    r: Registry = Registry("method", {"hold-last": ("bench.baselines.hold_last:HoldLast", "ref")})
+    with pytest.raises(RegistryError, match=r"unknown method name 'hold-lst'; did you mean 'hold-last'\?"):
+        r.get("hold-lst")
+
+
+def test_lazy_entry_imports_on_first_get():
+    r: Registry = Registry("thing", {"json-dumps": ("json:dumps", "stdlib")})
+    import json
+
+    assert r.get("json-dumps") is json.dumps
+    bad: Registry = Registry("thing", {"nope": ("json:no_such_attr", "broken")})
+    with pytest.raises(RegistryError, match="does not exist"):
+        bad.get("nope")
+
+
+def test_builtin_registries_resolve_every_entry():
+    from bench.baselines.base import Method
+    from bench.datasets.base import Dataset
+    from bench.metrics.base import Metric
+    from bench.registries import baselines, datasets, metrics
+
+    for name in datasets:
+        assert issubclass(datasets.get(name), Dataset) and datasets.get(name).name == name
+    for name in baselines:
+        cls = baselines.get(name)
+        assert issubclass(cls, Method) and cls.name == name and cls.tasks
+    for name in metrics:
+        assert isinstance(metrics.get(name), Metric)
+
+
+def test_entry_point_plugin_registers(tmp_path, monkeypatch):
+    """A third-party package adds a method through the bench.plugins entry-point group."""
+    dist = tmp_path / "bench_plugin_demo-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: bench-plugin-demo\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[bench.plugins]\ndemo = bench_plugin_demo:register\n")
+    (tmp_path / "bench_plugin_demo.py").write_text(textwrap.dedent("""
+        from bench.baselines.hold_last import HoldLast
+        class Demo(HoldLast):
+            name = "demo-plugin"
+        def register(datasets, baselines, metrics):
+            baselines.register("demo-plugin", Demo, description="from a plugin")
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from bench import registries
+
+    reset_plugins_for_tests()
+    try:
+        assert "demo-plugin" in registries.baselines
+        assert registries.baselines.get("demo-plugin").name == "demo-plugin"
+    finally:
+        registries.baselines._entries.pop("demo-plugin", None)
+        registries.baselines._loaded.pop("demo-plugin", None)
+
+
+@pytest.mark.parametrize("what", ["datasets", "baselines", "metrics", "tasks"])
+def test_bench_ls_imports_no_torch(what):
+    code = textwrap.dedent(f"""
+        import sys
+        from bench.cli import main
+        rc = main(["ls", "{what}"])
+        assert rc == 0
+        heavy = [m for m in ("torch", "cv2", "mediapipe", "ray") if m in sys.modules]
+        print("HEAVY:", heavy)
+        sys.exit(1 if heavy else 0)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr

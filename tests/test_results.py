@@ -1,0 +1,82 @@
+import json
+import os
+
+import numpy as np
+import pytest
+
+from bench.errors import StoreError
+from bench.results import Store, atomic_write_bytes, record_from_json
+from bench.runner import run_cell
+
+
+def test_record_carries_provenance_and_round_trips(store):
+    res = run_cell("hold-last", "aistpp", store=store)
+    assert not res.skipped
+    raw = json.loads(res.path.read_text())
+    for field in ("git_sha", "git_dirty", "packages", "python", "cpu", "threads", "date", "wall_time_s"):
+        assert field in raw["provenance"]
+    for field in ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash",
+                  "seed", "protocol_hash"):
+        assert field in raw["key"]
+    assert raw["predictions"]["sha256"] and raw["schema_version"] == 1
+    again = record_from_json(res.path.read_text(), res.path)
+    assert again.metric("mpjpe@100ms").value == res.record.metric("mpjpe@100ms").value
+    preds = store.load_predictions(again)
+    assert [p.episode_id for p in preds] == ["gBR_sBM_cAll_d04_mBR0_ch03@100ms", "gBR_sBM_cAll_d04_mBR0_ch03@400ms"]
+    assert preds[0].joints3d.shape == (360, 17, 3)
+
+
+def test_same_cell_is_skipped_unless_forced(store):
+    first = run_cell("hold-last", "aistpp", store=store)
+    second = run_cell("hold-last", "aistpp", store=store)
+    assert second.skipped and second.record.provenance["date"] == first.record.provenance["date"]
+    third = run_cell("hold-last", "aistpp", store=store, force=True)
+    assert not third.skipped
+
+
+def test_changed_key_runs_again(store):
+    run_cell("hold-last", "aistpp", store=store)
+    assert not run_cell("hold-last", "aistpp", store=store, limit=1).skipped
+
+
+def test_failed_write_keeps_the_old_record(store, monkeypatch):
+    res = run_cell("hold-last", "aistpp", store=store)
+    before = res.path.read_bytes()
+
+    def boom(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        run_cell("hold-last", "aistpp", store=store, force=True)
+    monkeypatch.undo()
+    assert res.path.read_bytes() == before
+    leftovers = [p for p in store.root.rglob("*") if p.name.endswith(".tmp")]
+    assert leftovers == []
+
+
+def test_corrupt_record_is_a_store_error(tmp_path):
+    p = tmp_path / "records" / "x.json"
+    p.parent.mkdir(parents=True)
+    p.write_text('{"schema_version": 1,\n "key": ')
+    with pytest.raises(StoreError, match=r"x.json:2: not valid JSON"):
+        Store(tmp_path).records()
+    p.write_text('{"schema_version": 99}')
+    with pytest.raises(StoreError, match="expected schema_version 1"):
+        Store(tmp_path).records()
+
+
+def test_tampered_predictions_are_detected(store):
+    res = run_cell("hold-last", "aistpp", store=store)
+    path = store.root / res.record.predictions["path"]
+    atomic_write_bytes(path, path.read_bytes() + b"x")
+    with pytest.raises(StoreError, match="do not match the hash"):
+        store.load_predictions(res.record)
+
+
+def test_frame_has_a_row_per_cell_and_metric(store):
+    run_cell("hold-last", "aistpp", store=store)
+    run_cell("ekf", "aistpp", store=store)
+    df = store.frame()
+    assert len(df) == 8 and set(df["method"]) == {"hold-last", "ekf"}
+    assert np.isfinite(df["value"]).all() and (df["synthetic"] == False).all()  # noqa: E712
