@@ -132,15 +132,19 @@ def _cmd_leaderboard(args) -> int:
     out = Path(args.out) if args.out else store.root.parent
     console = _console()
     if args.print:
+        from rich.console import Console
         from rich.table import Table
 
+        console = Console(highlight=False, width=max(console.width, 150))  # tables are wide; let them be
         tabs = tables(store, out)
         if not tabs:
             console.print("the store is empty: run `bench suite default` first")
         for t in tabs:
             table = Table(*[c for c in t.columns if c != "record"], title=f"{t.task} on {t.dataset}")
             for row in t.rows:
-                table.add_row(*row[:-1])
+                # the terminal shows the CI of the primary metric only; the files keep all of them
+                cells = [c.split(" [")[0] if 3 <= i < len(row) - 5 else c for i, c in enumerate(row)]
+                table.add_row(*cells[:-1])
             console.print(table)
         return 0
     written = build(store, out)

@@ -22,7 +22,13 @@ metrics: Registry = Registry("metric", {
     "pa_mpjpe": ("bench.metrics.pose3d:PA_MPJPE", "MPJPE after per-sample similarity Procrustes (m)"),
     "n_mpjpe": ("bench.metrics.pose3d:N_MPJPE", "MPJPE after per-sample least-squares scale (m)"),
     "mpjve": ("bench.metrics.pose3d:MPJVE", "mean per-joint velocity error (m/frame; m/s with fps)"),
-    # 2D keypoints
+    # 2D keypoints: the ten COCO numbers (pycocotools 2.0.11 parity), then PCK
+    **{f"oks_{n}": (f"bench.metrics.coco:OKS_{n.upper()}", d) for n, d in (
+        ("ap", "COCO keypoint AP, OKS 0.50:0.95, maxDets 20"), ("ap50", "COCO keypoint AP at OKS 0.50"),
+        ("ap75", "COCO keypoint AP at OKS 0.75"), ("apm", "COCO keypoint AP, medium persons"),
+        ("apl", "COCO keypoint AP, large persons"), ("ar", "COCO keypoint AR, OKS 0.50:0.95, maxDets 20"),
+        ("ar50", "COCO keypoint AR at OKS 0.50"), ("ar75", "COCO keypoint AR at OKS 0.75"),
+        ("arm", "COCO keypoint AR, medium persons"), ("arl", "COCO keypoint AR, large persons"))},
     "pckh": ("bench.metrics.pck:PCKH", "MPII PCKh@0.5, joint-count weighted, pelvis/thorax masked, strict < (%)"),
     "pck": ("bench.metrics.pck:PCK", "PCK with a bbox or torso normaliser, uniform mean over joints"),
     # joint angles
@@ -40,10 +46,10 @@ metrics: Registry = Registry("metric", {
     "motp": ("bench.metrics.tracking:MOTP", "CLEAR MOTP: mean similarity of matched pairs (TrackEval)"),
     "idf1": ("bench.metrics.tracking:IDF1", "identity F1 of globally matched trajectories (TrackEval identity.py)"),
     "pose_mota": ("bench.metrics.tracking:POSE_MOTA", "PoseTrack per-joint MOTA at PCKh 0.5, mean over joints (%)"),
-    "action_tracking_accuracy": ("bench.metrics.tracking:ACTION_TRACKING_ACCURACY",
+    "action_tracking_accuracy": ("bench.metrics.curves:ACTION_TRACKING_ACCURACY",
                                  "per-action fraction of GT joint-frames tracked correctly (paper 000)"),
-    "pose_curve_fit_rate": ("bench.metrics.tracking:POSE_CURVE_FIT_RATE",
+    "pose_curve_fit_rate": ("bench.metrics.curves:POSE_CURVE_FIT_RATE",
                             "fraction of frames within 5% of the reference pose curve's amplitude (paper 000)"),
-    "dtw": ("bench.metrics.tracking:DTW", "dynamic time warping distance between two pose sequences"),
-    "dtw_normalised": ("bench.metrics.tracking:NORMALISED_DTW", "DTW distance divided by the warping-path length"),
+    "dtw": ("bench.metrics.curves:DTW", "dynamic time warping distance between two pose sequences"),
+    "dtw_normalised": ("bench.metrics.curves:NORMALISED_DTW", "DTW distance divided by the warping-path length"),
 })

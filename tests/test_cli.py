@@ -53,3 +53,21 @@ def test_suite_leaderboard_and_regress_end_to_end(tmp_path):
 def test_data_info_prints_revision():
     out = _bench("data", "info", "aistpp")
     assert out.returncode == 0 and "revision" in out.stdout and "720" in out.stdout
+
+
+def test_bench_score_coco_keypoints_on_the_real_sample(tmp_path):
+    import json
+
+    gt_path = Path(__file__).resolve().parents[1] / "datasets" / "samples" / "coco" / "test_coco.json"
+    gt = json.loads(gt_path.read_text())
+    res = [{"image_id": a["image_id"], "category_id": 1, "keypoints": a["keypoints"], "score": 1.0}
+           for a in gt["annotations"] if a["num_keypoints"] > 0]
+    (tmp_path / "res.json").write_text(json.dumps(res))
+    out = _bench("score", "coco-keypoints", str(gt_path), str(tmp_path / "res.json"), "--json")
+    assert out.returncode == 0, out.stderr
+    stats = json.loads(out.stdout)
+    assert list(stats) == ["AP", "AP50", "AP75", "APm", "APl", "AR", "AR50", "AR75", "ARm", "ARl"]
+    assert stats["AP"] == 1.0
+    (tmp_path / "bad.json").write_text('[{"image_id": 785, "keypoints": [1, 2]}]')
+    bad = _bench("score", "coco-keypoints", str(gt_path), str(tmp_path / "bad.json"))
+    assert bad.returncode == 2 and "missing key 'category_id'" in bad.stderr

@@ -147,6 +147,8 @@ def _angle_pair(pred: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.nd
         raise MetricError(f"expected angles of shape (T, A) degrees, got targets of shape {t.shape}")
     if p.shape != t.shape:
         raise MetricError(f"expected predicted and target angles of the same shape (T, A), got {p.shape} and {t.shape}")
+    if t.shape[1] == 0:
+        raise MetricError(f"expected at least one angle column, got shape {t.shape}")
     if not np.isfinite(t).all():
         raise MetricError(f"target angles contain {int((~np.isfinite(t)).sum())} non-finite values; drop those "
                           f"frames first")

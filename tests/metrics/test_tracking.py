@@ -11,10 +11,12 @@ import numpy as np
 import pytest
 
 from bench.errors import MetricError
+from bench.metrics.curves import (
+    action_tracking_accuracy, dtw_distance, dtw_path, normalised_dtw, pose_curve_deviation, pose_curve_fit_rate,
+)
 from bench.metrics.tracking import (
-    PoseFrame, TrackFrame, action_tracking_accuracy, box_iou_xywh, clear_mot, combine_clear, combine_identity,
-    dtw_distance, dtw_path, head_size_xywh, identity_scores, normalised_dtw, pose_curve_deviation,
-    pose_curve_fit_rate, pose_tracking_mota,
+    PoseFrame, TrackFrame, box_iou_xywh, clear_mot, combine_clear, combine_identity, head_size_xywh,
+    identity_scores, pose_tracking_mota,
 )
 
 mm = pytest.importorskip("motmetrics")

@@ -1,0 +1,1 @@
+"""Readers for dataset and results files in their standard on-disk formats."""

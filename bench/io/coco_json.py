@@ -1,0 +1,238 @@
+"""COCO keypoint files: a ground-truth ``person_keypoints_*.json`` and a results list, read into the arrays of
+:mod:`bench.metrics.coco`.
+
+Every malformed input is a :class:`bench.errors.DatasetError` naming the file (and the line for invalid JSON), the
+annotation (index and id) and what was expected. The fast path converts whole columns at once; only when that
+fails is the file walked again to find the first bad entry, so valid files pay for no per-entry checks in Python.
+
+What is read as pycocotools reads it:
+
+- Only the GT's one category is evaluated: annotations and detections of any other ``category_id`` are skipped
+  (pycocotools filters both by ``catIds``). A GT with several categories is refused (not a keypoint file).
+- A detection's area (used only to ignore unmatched detections outside medium/large) is the keypoints' extent, or
+  ``bbox_w * bbox_h`` when the *first* detection carries a non-empty ``bbox`` (``loadRes`` picks its branch on
+  the first result). Other keys of a detection (``bbox`` otherwise, ``id``, ``area``) are not used.
+
+Where pycocotools asserts or crashes, this raises a DatasetError instead: results on an image that is not in the
+GT, a results file that is not a list, GT annotations on images missing from ``images``, a missing ``iscrowd``.
+An empty results list is valid (AP 0 where there is GT). Non-finite keypoints in detections (JSON ``NaN``,
+``Infinity``) are accepted and count as missed keypoints (see :mod:`bench.metrics.coco`); in the GT they are
+refused, and so is a non-finite score.
+"""
+
+from __future__ import annotations
+
+import json
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.errors import DatasetError
+from bench.metrics.coco import CocoKeypointDetections, CocoKeypointGT
+
+__all__ = ["read_json", "load_coco_keypoints_gt", "load_coco_keypoint_results", "parse_coco_keypoints_gt",
+           "parse_coco_keypoint_results"]
+
+_GT_KEYS = ("id", "image_id", "category_id", "keypoints", "num_keypoints", "bbox", "iscrowd")
+_RES_KEYS = ("image_id", "category_id", "keypoints", "score")
+
+
+def read_json(path: str | PathLike[str]) -> Any:
+    """The parsed JSON of ``path``; DatasetError with the line for unreadable or invalid files."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"cannot read the file ({exc.strerror or exc})", path=p) from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DatasetError(f"expected UTF-8 JSON, found an undecodable byte at offset {exc.start}",
+                           path=p, line=line) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"invalid JSON: {exc.msg} (column {exc.colno})", path=p, line=exc.lineno) from None
+
+
+def _where(what: str, i: int, records: list[Any]) -> str:
+    rid = records[i].get("id") if isinstance(records[i], dict) else None
+    return f"{what} {i}" + ("" if rid is None else f" (id {rid})")
+
+
+def _short(v: object) -> str:
+    s = json.dumps(v) if isinstance(v, (list, dict, str, int, float, bool, type(None))) else repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def _column(records: list[Any], key: str, what: str, path: Path) -> list[Any]:
+    try:
+        return [r[key] for r in records]
+    except (KeyError, TypeError, IndexError):
+        pass
+    for i, r in enumerate(records):
+        if not isinstance(r, dict):
+            raise DatasetError(f"{what} {i}: expected a JSON object, found {_short(r)}", path=path)
+        if key not in r:
+            raise DatasetError(f"{_where(what, i, records)}: missing key {key!r} "
+                               f"(has {', '.join(map(repr, r)) or 'no keys'})", path=path)
+    raise AssertionError("unreachable: the column failed but no record is bad")  # pragma: no cover
+
+
+def _is_number(v: object, integer: bool) -> bool:
+    if isinstance(v, bool):
+        return False
+    return isinstance(v, int) if integer else isinstance(v, (int, float))
+
+
+def _numbers(values: list[Any], length: int | None, *, integer: bool, key: str, what: str, records: list[Any],
+             path: Path, length_note: str = "") -> np.ndarray:
+    """``values`` as one array: scalars ``(N,)`` when ``length`` is None, else lists ``(N, length)``."""
+    kinds = "iu" if integer else "iuf"
+    arr = None
+    try:
+        arr = np.array(values)
+    except (ValueError, OverflowError):
+        pass
+    if arr is not None and (arr.size == 0 or arr.dtype.kind in kinds or (key == "iscrowd" and arr.dtype == bool)):
+        want = (len(values),) if length is None else (len(values), length)
+        if arr.shape == want or (arr.size == 0 and len(values) == 0):
+            return arr.reshape(want) if arr.size == 0 else arr
+    kind = "an integer" if integer else "a number"
+    for i, v in enumerate(values):
+        if length is None:
+            if not (_is_number(v, integer) or (key == "iscrowd" and isinstance(v, bool))):
+                raise DatasetError(f"{_where(what, i, records)}: {key} expected {kind}, found {_short(v)}",
+                                   path=path)
+            continue
+        if not isinstance(v, list):
+            raise DatasetError(f"{_where(what, i, records)}: {key} expected a list of {length} numbers, "
+                               f"found {_short(v)}", path=path)
+        if len(v) != length:
+            raise DatasetError(f"{_where(what, i, records)}: {key} expected {length} numbers{length_note}, "
+                               f"found {len(v)}", path=path)
+        for j, x in enumerate(v):
+            if not _is_number(x, integer):
+                raise DatasetError(f"{_where(what, i, records)}: {key}[{j}] expected {kind}, found {_short(x)}",
+                                   path=path)
+    raise DatasetError(f"{what}s: {key} could not be read as {kind}s", path=path)
+
+
+def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -> CocoKeypointGT:
+    """A parsed COCO keypoint ground-truth dict as :class:`CocoKeypointGT` (see the module doc for the rules)."""
+    p = Path(path)
+    if not isinstance(data, dict):
+        raise DatasetError(f"expected a COCO ground-truth object with images, annotations and categories, "
+                           f"found a JSON {type(data).__name__}", path=p)
+    for key in ("images", "annotations", "categories"):
+        if key not in data:
+            raise DatasetError(f"expected a top-level {key!r} list, found keys {', '.join(map(repr, data))}", path=p)
+        if not isinstance(data[key], list):
+            raise DatasetError(f"{key!r}: expected a list, found {type(data[key]).__name__}", path=p)
+    cats = data["categories"]
+    if len(cats) != 1 or not isinstance(cats[0], dict) or "id" not in cats[0]:
+        raise DatasetError(f"expected exactly one category (person keypoints) with an id, found {len(cats)} "
+                           "categories", path=p)
+    cat_id = cats[0]["id"]
+    if not _is_number(cat_id, True):
+        raise DatasetError(f"categories[0].id: expected an integer, found {_short(cat_id)}", path=p)
+    images = data["images"]
+    image_ids = _numbers(_column(images, "id", "image", p), None, integer=True, key="id", what="image",
+                         records=images, path=p)
+
+    anns_all = data["annotations"]
+    cat_col = _column(anns_all, "category_id", "annotation", p)
+    anns = [a for a, c in zip(anns_all, cat_col) if c == cat_id]  # pycocotools evaluates catIds only
+    names = cats[0].get("keypoints")
+    if isinstance(names, list) and names:
+        k, note = len(names), f" (3 x {len(names)} keypoints named in categories[0].keypoints)"
+    elif anns and isinstance(anns[0], dict) and isinstance(anns[0].get("keypoints"), list) \
+            and len(anns[0]["keypoints"]) % 3 == 0 and anns[0]["keypoints"]:
+        k, note = len(anns[0]["keypoints"]) // 3, " (3 x K, K from the first annotation)"
+    else:
+        raise DatasetError("cannot tell the number of keypoints K: categories[0] has no 'keypoints' names and "
+                           "the first annotation has no list of 3 x K numbers", path=p)
+
+    cols = {key: _column(anns, key, "annotation", p) for key in _GT_KEYS}
+    ann_id = _numbers(cols["id"], None, integer=True, key="id", what="annotation", records=anns, path=p)
+    image_id = _numbers(cols["image_id"], None, integer=True, key="image_id", what="annotation", records=anns,
+                        path=p)
+    kp = _numbers(cols["keypoints"], 3 * k, integer=False, key="keypoints", what="annotation", records=anns,
+                  path=p, length_note=note).astype(np.float64)
+    bbox = _numbers(cols["bbox"], 4, integer=False, key="bbox", what="annotation", records=anns,
+                    path=p).astype(np.float64)
+    num_kp = _numbers(cols["num_keypoints"], None, integer=True, key="num_keypoints", what="annotation",
+                      records=anns, path=p)
+    iscrowd = _numbers(cols["iscrowd"], None, integer=True, key="iscrowd", what="annotation", records=anns,
+                       path=p)
+    # area is optional: use_area=False scores sets without it (the metric refuses NaN areas otherwise).
+    area_col = [a.get("area", float("nan")) for a in anns]
+    area = _numbers(area_col, None, integer=False, key="area", what="annotation", records=anns,
+                    path=p).astype(np.float64)
+
+    kp = kp.reshape(len(anns), k, 3)
+    bad = ~(np.isfinite(kp).all(axis=(1, 2)) & np.isfinite(bbox).all(axis=1))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise DatasetError(f"{_where('annotation', i, anns)}: expected finite keypoints and bbox in the ground "
+                           "truth, found NaN or infinity", path=p)
+    not_img = ~np.isin(image_id, image_ids)
+    if not_img.any():
+        i = int(np.flatnonzero(not_img)[0])
+        raise DatasetError(f"{_where('annotation', i, anns)}: image_id {image_id[i]} is not in 'images'", path=p)
+    return CocoKeypointGT(image_ids=image_ids, image_id=image_id, ann_id=ann_id, keypoints=kp, bbox=bbox,
+                          area=area, iscrowd=iscrowd, num_keypoints=num_kp, category_id=int(cat_id))
+
+
+def parse_coco_keypoint_results(data: Any, gt: CocoKeypointGT,
+                                path: str | PathLike[str] = "<memory>") -> CocoKeypointDetections:
+    """A parsed results list (``{image_id, category_id, keypoints, score}`` each) as detections for ``gt``."""
+    p = Path(path)
+    if not isinstance(data, list):
+        hint = " (is this a ground-truth file?)" if isinstance(data, dict) and "annotations" in data else ""
+        raise DatasetError(f"expected a JSON list of detections, found a JSON {type(data).__name__}{hint}", path=p)
+    k = gt.num_joints
+    cols = {key: _column(data, key, "detection", p) for key in _RES_KEYS}
+    image_id = _numbers(cols["image_id"], None, integer=True, key="image_id", what="detection", records=data,
+                        path=p)
+    unknown = ~np.isin(image_id, gt.image_ids)
+    if unknown.any():
+        i = int(np.flatnonzero(unknown)[0])
+        raise DatasetError(f"detection {i}: image_id {image_id[i]} is not an image of the ground truth "
+                           f"({int(unknown.sum())} detections are on unknown images)", path=p)
+    cat = np.array([c == gt.category_id for c in cols["category_id"]], dtype=bool)
+    records = [r for r, c in zip(data, cat) if c]
+    kp = _numbers([v for v, c in zip(cols["keypoints"], cat) if c], 3 * k, integer=False, key="keypoints",
+                  what="detection", records=records, path=p, length_note=f" (3 x {k} keypoints of the GT)")
+    score = _numbers([v for v, c in zip(cols["score"], cat) if c], None, integer=False, key="score",
+                     what="detection", records=records, path=p).astype(np.float64)
+    if not np.isfinite(score).all():
+        i = int(np.flatnonzero(~np.isfinite(score))[0])
+        raise DatasetError(f"{_where('detection', i, records)}: score expected a finite number, found {score[i]}",
+                           path=p)
+    area = None
+    first = data[0] if data else {}
+    if first.get("bbox") not in (None, []):
+        # loadRes takes its bbox branch for every result when the first one has a bbox: area = w * h.
+        boxes = _numbers(_column(records, "bbox", "detection", p), 4, integer=False, key="bbox", what="detection",
+                         records=records, path=p).astype(np.float64)
+        area = boxes[:, 2] * boxes[:, 3] if len(records) else np.zeros(0)
+    elif "segmentation" in first:
+        raise DatasetError("the first detection has 'segmentation' but no 'bbox': pycocotools would then take "
+                           "every detection's area from its mask, which this reader does not decode; drop "
+                           "'segmentation' or add 'bbox'", path=p)
+    return CocoKeypointDetections(image_id=image_id[cat], keypoints=kp.astype(np.float64).reshape(len(records), k, 3),
+                                  score=score, area=area)
+
+
+def load_coco_keypoints_gt(path: str | PathLike[str]) -> CocoKeypointGT:
+    """Read a COCO keypoint ground-truth json (``person_keypoints_val2017.json`` layout)."""
+    return parse_coco_keypoints_gt(read_json(path), path)
+
+
+def load_coco_keypoint_results(path: str | PathLike[str], gt: CocoKeypointGT) -> CocoKeypointDetections:
+    """Read a COCO keypoint results json (a list of ``{image_id, category_id, keypoints, score}``) for ``gt``."""
+    return parse_coco_keypoint_results(read_json(path), gt, path)
