@@ -12,7 +12,7 @@ import numpy as np
 from bench.errors import ConfigError
 from bench.types import Skeleton
 
-__all__ = ["COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "LAYOUTS",
+__all__ = ["root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "LAYOUTS",
            "FUSION_UPPER_COCO17", "get_skeleton", "convert"]
 
 _COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
@@ -47,6 +47,7 @@ COCO17 = Skeleton(
     flip_pairs=_pairs_by_name(_COCO_NAMES),
     sigmas=_COCO_SIGMAS,
     maps={"coco17": tuple(range(17))},
+    root=(11, 12),  # mid-hip
 )
 
 _MPII_NAMES = ("r_ankle", "r_knee", "r_hip", "l_hip", "l_knee", "l_ankle", "pelvis", "thorax", "upper_neck",
@@ -58,6 +59,7 @@ MPII16 = Skeleton(
            (7, 13), (13, 14), (14, 15)),
     flip_pairs=((0, 5), (1, 4), (2, 3), (10, 15), (11, 14), (12, 13)),
     maps={"coco17": (-1, -1, -1, -1, -1, 13, 12, 14, 11, 15, 10, 3, 2, 4, 1, 5, 0)},
+    root=(6,),  # pelvis
 )
 
 # CAD-60, NITE order as in the author's readData.cpp (joints 1-15 there).
@@ -76,6 +78,7 @@ CAD60 = Skeleton(
     flip_pairs=_pairs_by_name(_CAD60_NAMES),
     # hand stands in for the wrist and foot for the ankle
     maps={"coco17": (-1, -1, -1, -1, -1, 3, 5, 4, 6, 11, 12, 7, 9, 8, 10, 13, 14)},
+    root=(7, 9),  # mid-hip (TORSO sits higher, at the spine)
 )
 
 # KARD, line order within a frame block as in the dataset's readme.
@@ -91,6 +94,7 @@ KARD15 = Skeleton(
                                ("Torso", "LeftHip"), ("LeftHip", "LeftKnee"), ("LeftKnee", "LeftFoot"))),
     flip_pairs=_pairs_by_name(_KARD_NAMES),
     maps={"coco17": (-1, -1, -1, -1, -1, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11)},
+    root=(9, 12),  # mid-hip
 )
 
 # The 18 Unity Humanoid bones of the D-LSAM release; a bone's position is its proximal joint
@@ -111,6 +115,7 @@ UNITY18 = Skeleton(
                                 ("RightFoot", "RightToes"))),
     flip_pairs=_pairs_by_name(_UNITY_NAMES),
     maps={"coco17": (-1, -1, -1, -1, -1, 4, 7, 5, 8, 6, 9, 10, 14, 11, 15, 12, 16)},
+    root=(0,),  # Hips, the root D-LSAM centres every stream on
 )
 
 _BLAZE_NAMES = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
@@ -126,6 +131,7 @@ BLAZEPOSE33 = Skeleton(
            (24, 26), (26, 28), (27, 29), (29, 31), (28, 30), (30, 32), (0, 2), (0, 5), (2, 7), (5, 8)),
     flip_pairs=_pairs_by_name(_BLAZE_NAMES),
     maps={"coco17": (0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28)},
+    root=(23, 24),  # mid-hip
 )
 
 LAYOUTS: dict[str, Skeleton] = {s.name: s for s in (COCO17, MPII16, CAD60, KARD15, UNITY18, BLAZEPOSE33)}
@@ -153,3 +159,10 @@ def convert(points: np.ndarray, source: Skeleton, target: str) -> np.ndarray:
     out = points[..., np.where(idx < 0, 0, idx), :].astype(float, copy=True)
     out[..., idx < 0, :] = np.nan
     return out
+
+
+def root_relative(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """``points (..., J, 3)`` minus the skeleton's root (the mean of its root joints), per pose."""
+    if not skeleton.root:
+        raise ConfigError(f"skeleton {skeleton.name!r} declares no root joints")
+    return points - points[..., list(skeleton.root), :].mean(axis=-2, keepdims=True)

@@ -15,9 +15,10 @@ import numpy as np
 
 from bench.datasets.base import resample_episode
 from bench.datasets.synthetic.sensors import SmartphoneFullBody, VRUpperBody
-from bench.errors import ConfigError, MethodError
+from bench.errors import ConfigError, MethodError, MetricError
 from bench.metrics.bootstrap import bootstrap_mean_ci
 from bench.metrics.pose3d import per_joint_errors
+from bench.skeletons import root_relative
 from bench.types import Episode, MetricSpec, MetricValue, Prediction, Task
 
 __all__ = ["TASKS", "TaskImpl", "FusionProtocol", "FusionTask", "get_task", "task_impl"]
@@ -42,10 +43,12 @@ TASKS: dict[str, Task] = {
     "fusion": Task(
         "fusion", "full-body 3D now, from a real-time upper-body stream and a delayed full-body stream",
         inputs=("streams",), targets=("joints3d",), prediction=("joints3d",),
-        metrics=(_spec("mpjpe@100ms", "lower", "m", "MPJPE, absolute (world frame), all joints, 100 ms delay"),
-                 _spec("mpjpe@400ms", "lower", "m", "MPJPE, absolute (world frame), all joints, 400 ms delay"),
-                 _spec("mpjpe_unseen@100ms", "lower", "m", "MPJPE over joints the real-time stream does not see"),
-                 _spec("mpjpe_unseen@400ms", "lower", "m", "MPJPE over joints the real-time stream does not see")),
+        metrics=tuple(
+            _spec(f"{name}@{ms}", "lower", "m", f"{what}, {ms} delay")
+            for name, what in (("mpjpe", "MPJPE, root-relative (paper 001's protocol), all joints"),
+                               ("mpjpe_abs", "MPJPE, absolute (world frame), all joints"),
+                               ("mpjpe_unseen", "MPJPE, absolute, joints the real-time stream does not see"))
+            for ms in ("100ms", "400ms")),
         primary="mpjpe@100ms", default_split="all"),
     "joint-angles": Task(
         "joint-angles", "hip and knee angles from a noisy RGB-D skeleton with confidences",
@@ -109,7 +112,7 @@ class FusionTask:
                 raise ConfigError(f"fusion protocol delay {d} s has no declared metric mpjpe@{_ms(d)}")
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "fusion", "v": 1, **asdict(self.protocol)}, sort_keys=True, default=str)
+        blob = json.dumps({"task": "fusion", "v": 2, **asdict(self.protocol)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
@@ -127,47 +130,61 @@ class FusionTask:
                                    labels={**base.labels, "delay": _ms(d), "source_episode": ep.id}))
         return out
 
+    # (metric prefix, joints, root-relative?) — paper 001's code centres every stream and the truth on the root
+    # (Hips) and keeps the root's zero error in the mean; the absolute variants are what a robot acts on.
+    _VARIANTS = (("mpjpe", "all", True), ("mpjpe_abs", "all", False), ("mpjpe_unseen", "unseen", False))
+
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
         by_id = {p.episode_id: p for p in predictions}
-        start = self.protocol.past_frames
-        seg = self.protocol.segment_frames
+        start, seg = self.protocol.past_frames, self.protocol.segment_frames
+        specs = {m.name: m for m in self.spec.metrics}
         results = []
         for d in self.protocol.delays:
             tag = _ms(d)
-            eps = [e for e in episodes if e.labels.get("delay") == tag]
-            for metric, subset in (("mpjpe", "all"), ("mpjpe_unseen", "unseen")):
+            errors = [self._errors(ep, by_id.get(ep.id), start) for ep in episodes if ep.labels.get("delay") == tag]
+            if not errors:
+                continue  # a subset of the prepared episodes (e.g. --limit) may leave out a delay
+            for prefix, subset, rr in self._VARIANTS:
                 sums, counts = [], []
-                for ep in eps:
-                    pred = by_id.get(ep.id)
-                    if pred is None or pred.joints3d is None:
-                        raise MethodError(f"no joints3d prediction for episode {ep.id!r}")
-                    if pred.joints3d.shape != ep.joints3d.shape:
-                        raise MethodError(f"episode {ep.id!r}: expected a prediction of shape {ep.joints3d.shape}, "
-                                          f"got {pred.joints3d.shape}")
-                    joints = np.arange(ep.skeleton.num_joints)
-                    if subset == "unseen":
-                        joints = np.setdiff1d(joints, ep.stream("upper").joint_index)
-                    try:
-                        err = per_joint_errors(pred.joints3d[start:, joints], ep.joints3d[start:, joints])  # (N, Js)
-                    except Exception as exc:
-                        raise MethodError(f"episode {ep.id!r}: {exc}") from None
-                    for s in range(0, err.shape[0], seg):
-                        block = err[s : s + seg]
-                        sums.append(block.sum())
-                        counts.append(block.size)
+                for err in errors:
+                    e = err[(subset, rr)]                                      # (N, Js) metres
+                    for s in range(0, e.shape[0], seg):
+                        sums.append(e[s : s + seg].sum())
+                        counts.append(e[s : s + seg].size)
                 sums_a, counts_a = np.asarray(sums), np.asarray(counts)
-                value = float(sums_a.sum() / counts_a.sum())
                 lo, hi = bootstrap_mean_ci(sums_a, counts_a, seed=seed, resamples=self.protocol.bootstrap_resamples)
-                spec = next(m for m in self.spec.metrics if m.name == f"{metric}@{tag}")
+                spec = specs[f"{prefix}@{tag}"]
                 results.append(MetricValue(
-                    name=spec.name, value=value, direction=spec.direction, unit=spec.unit, n=len(sums_a),
-                    ci_low=lo, ci_high=hi, unit_of_analysis=f"{seg / self.protocol.fps:g} s segment",
-                    protocol=(f"absolute (world frame, no root alignment); "
-                              f"{'all joints' if subset == 'all' else 'joints outside the real-time stream'}; "
-                              f"frames from {start} on at {self.protocol.fps:g} fps; mean over frames x joints"),
+                    name=spec.name, value=float(sums_a.sum() / counts_a.sum()), direction=spec.direction,
+                    unit=spec.unit, n=len(sums_a), ci_low=lo, ci_high=hi,
+                    unit_of_analysis=f"{seg / self.protocol.fps:g} s segment",
+                    protocol=(("root-relative (each pose minus its own root, the mid-hip; root error 0 kept)"
+                               if rr else "absolute (world frame, no alignment)")
+                              + f"; {'all joints' if subset == 'all' else 'joints outside the real-time stream'}"
+                              f"; frames from {start} on at {self.protocol.fps:g} fps; mean over frames x joints"),
                 ))
+        if not results:
+            raise MethodError(f"no fusion episodes to score (expected labels delay in "
+                              f"{', '.join(_ms(d) for d in self.protocol.delays)})")
         order = {m.name: i for i, m in enumerate(self.spec.metrics)}
         return sorted(results, key=lambda m: order[m.name])
+
+    @staticmethod
+    def _errors(ep: Episode, pred: Prediction | None, start: int) -> dict[tuple[str, bool], np.ndarray]:
+        """Per-joint errors ``(N, Js)`` of one episode for every (joint subset, root-relative) variant."""
+        if pred is None or pred.joints3d is None:
+            raise MethodError(f"no joints3d prediction for episode {ep.id!r}")
+        if pred.joints3d.shape != ep.joints3d.shape:
+            raise MethodError(f"episode {ep.id!r}: expected a prediction of shape {ep.joints3d.shape}, "
+                              f"got {pred.joints3d.shape}")
+        p, t = pred.joints3d[start:], ep.joints3d[start:]
+        unseen = np.setdiff1d(np.arange(ep.skeleton.num_joints), ep.stream("upper").joint_index)
+        try:
+            abs_err = per_joint_errors(p, t)
+            rr_err = per_joint_errors(root_relative(p, ep.skeleton), root_relative(t, ep.skeleton))
+        except MetricError as exc:
+            raise MethodError(f"episode {ep.id!r}: {exc}") from None
+        return {("all", True): rr_err, ("all", False): abs_err, ("unseen", False): abs_err[:, unseen]}
 
 
 _IMPLS = {"fusion": FusionTask}

@@ -38,6 +38,7 @@ class Skeleton:
     sigmas: tuple[float, ...] | None = None         # (J,) OKS sigmas where the layout defines them
     maps: Mapping[str, tuple[int, ...]] = field(default_factory=dict)
     # maps[other][k] = index in *this* layout of joint k of layout `other`, or -1 where it has no counterpart
+    root: tuple[int, ...] = ()                      # joints whose mean is the root (pelvis) for root-relative poses
 
     def __post_init__(self) -> None:
         n = len(self.joints)
@@ -46,6 +47,8 @@ class Skeleton:
         for a, b in (*self.edges, *self.flip_pairs):
             if not (0 <= a < n and 0 <= b < n):
                 raise ValueError(f"skeleton {self.name!r}: index pair ({a}, {b}) outside 0..{n - 1}")
+        if any(not 0 <= r < n for r in self.root):
+            raise ValueError(f"skeleton {self.name!r}: root index outside 0..{n - 1}")
         if self.sigmas is not None and len(self.sigmas) != n:
             raise ValueError(f"skeleton {self.name!r}: expected {n} sigmas, got {len(self.sigmas)}")
 

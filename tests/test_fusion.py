@@ -81,7 +81,7 @@ def test_both_delays_are_reported_and_400ms_is_harder(default_run):
     _, _, scores = default_run
     for method in ("hold-last", "ekf"):
         s = scores[method]
-        assert set(s) == {"mpjpe@100ms", "mpjpe@400ms", "mpjpe_unseen@100ms", "mpjpe_unseen@400ms"}
+        assert set(s) == {f"{m}@{d}" for m in ("mpjpe", "mpjpe_abs", "mpjpe_unseen") for d in ("100ms", "400ms")}
         assert 0 < s["mpjpe@100ms"] < s["mpjpe@400ms"] < 1.0
 
 
@@ -110,3 +110,33 @@ def test_ekf_config_rejects_bad_values():
 
     with pytest.raises(ConfigError, match="accel_psd must be a positive number"):
         EKFConfig(accel_psd=-1.0)
+
+
+def test_root_relative_mpjpe_ignores_a_global_offset(default_run):
+    """Shifting a whole prediction leaves the root-relative MPJPE unchanged and moves the absolute one."""
+    from bench.types import Prediction
+
+    task, eps, _ = default_run
+    ep = eps[0]
+    pred = HoldLast().predict([ep])[0]
+    shifted = Prediction(ep.id, joints3d=pred.joints3d + np.array([0.5, 0.0, 0.0]))
+    a = {m.name: m.value for m in task.score([ep], [pred], 0)}
+    b = {m.name: m.value for m in task.score([ep], [shifted], 0)}
+    assert b["mpjpe@100ms"] == pytest.approx(a["mpjpe@100ms"], abs=1e-12)
+    assert b["mpjpe_abs@100ms"] > a["mpjpe_abs@100ms"] + 0.3
+
+
+def test_score_rejects_bad_predictions(default_run):
+    from bench.errors import MethodError
+    from bench.types import Prediction
+
+    task, eps, _ = default_run
+    ep = eps[0]
+    with pytest.raises(MethodError, match="expected a prediction of shape"):
+        task.score([ep], [Prediction(ep.id, joints3d=np.zeros((3, 17, 3)))], 0)
+    bad = np.zeros_like(ep.joints3d)
+    bad[100, 3] = np.nan
+    with pytest.raises(MethodError, match="non-finite values .* first at frame 70, joint 3"):
+        task.score([ep], [Prediction(ep.id, joints3d=bad)], 0)
+    with pytest.raises(MethodError, match="no joints3d prediction"):
+        task.score([ep], [], 0)

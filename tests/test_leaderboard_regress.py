@@ -38,7 +38,7 @@ def test_leaderboard_ranks_by_primary_metric(filled, tmp_path):
 def test_regress_passes_on_same_store_and_fails_on_a_worse_record(filled, tmp_path):
     baseline = tmp_path / "baseline.json"
     n = update_baseline(filled, baseline)
-    assert n == 8
+    assert n == 12
     assert not any(f.failed for f in compare(filled, baseline))
     assert main(["regress", "--store", str(filled.root), "--baseline", str(baseline)]) == 0
 

@@ -78,5 +78,5 @@ def test_frame_has_a_row_per_cell_and_metric(store):
     run_cell("hold-last", "aistpp", store=store)
     run_cell("ekf", "aistpp", store=store)
     df = store.frame()
-    assert len(df) == 8 and set(df["method"]) == {"hold-last", "ekf"}
+    assert len(df) == 12 and set(df["method"]) == {"hold-last", "ekf"}
     assert np.isfinite(df["value"]).all() and (df["synthetic"] == False).all()  # noqa: E712
