@@ -104,12 +104,13 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     impl = task_impl(task_name)
     ds = datasets.get(dataset)(root=data_root)
     split_name = split or spec.default_split
-    train, test = ds.split(split_name)
+    folds = ds.folds(split_name)
     if limit is not None:
         if limit < 1:
             raise ConfigError(f"--limit must be at least 1, got {limit}")
-        test = test[:limit]
-    if not test:
+        folds = [(train, test[:limit]) for train, test in folds]
+    folds = [(train, test) for train, test in folds if test]
+    if not folds:
         raise ConfigError(f"split {split_name!r} of dataset {dataset!r} has no test episodes")
     model = method_cls(seed=seed)
     key = {
@@ -121,12 +122,18 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     if not force and store.matches(stem, key):
         return CellResult(store.get(stem), store.record_path(stem), skipped=True)  # type: ignore[arg-type]
 
-    test_eps = impl.prepare(test, seed)
+    test_eps: list[Episode] = []
+    preds: list[Prediction] = []
     with _progress(progress) as bar:
-        if train:
-            model.fit(impl.prepare(train, seed), task_name)
-        preds = _predict(model, test_eps, bar)
+        for train, test in folds:  # one model per fold: cross-validation never lets a model see its test subject
+            fold_model = model if len(folds) == 1 else method_cls(seed=seed)
+            if train:
+                fold_model.fit(impl.prepare(train, seed), task_name)
+            fold_eps = impl.prepare(test, seed)
+            preds.extend(_predict(fold_model, fold_eps, bar))
+            test_eps.extend(fold_eps)
     metrics = impl.score(test_eps, preds, seed)
+    model = fold_model  # latency and complexity of the last fold's model
 
     lat = None
     step = model.latency_step(test_eps[0])
@@ -145,7 +152,7 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     record = RunRecord(
         schema_version=SCHEMA_VERSION, key=key, metrics=tuple(metrics), latency=lat, complexity=complexity,
         provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
-        synthetic=ds.synthetic, n_episodes=len(test),
+        synthetic=ds.synthetic, n_episodes=sum(len(test) for _, test in folds),
     )
     path = store.write_record(stem, record)
     return CellResult(record, path, skipped=False)

@@ -19,7 +19,7 @@ from typing import Mapping
 
 import numpy as np
 
-from bench.datasets.base import Dataset, SplitProtocol, safe_pickle_load
+from bench.datasets.base import Dataset, SplitProtocol, safe_pickle_load, single_split
 from bench.errors import DatasetError
 from bench.skeletons import COCO17
 from bench.types import Episode
@@ -129,8 +129,8 @@ class AISTPP(Dataset):
 
     def split_protocols(self) -> Mapping[str, SplitProtocol]:
         protocols = dict(super().split_protocols())
-        protocols["all"] = SplitProtocol("all", "every sequence not on the ignore list is a test sequence",
-                                         lambda eps: ([], list(eps)))
+        protocols["all"] = single_split("all", "every sequence not on the ignore list is a test sequence",
+                                        lambda eps: ([], list(eps)))
 
         def crossmodal(eps):
             self.episodes()
@@ -138,6 +138,6 @@ class AISTPP(Dataset):
             train, test = set(lists.get("train", [])), set(lists.get("test", []))
             return [e for e in eps if e.id in train], [e for e in eps if e.id in test]
 
-        protocols["crossmodal"] = SplitProtocol(
+        protocols["crossmodal"] = single_split(
             "crossmodal", "AIST++ crossmodal_train / crossmodal_test lists, minus ignore_list", crossmodal)
         return protocols

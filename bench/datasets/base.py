@@ -15,7 +15,8 @@ import numpy as np
 from bench.errors import ConfigError, DatasetError
 from bench.types import Episode
 
-__all__ = ["Dataset", "DatasetInfo", "SplitProtocol", "data_root", "file_revision", "safe_pickle_load",
+__all__ = ["Dataset", "DatasetInfo", "Fold", "SplitProtocol", "single_split", "leave_one_group_out",
+           "leave_one_subject_out", "random_fraction_split", "data_root", "file_revision", "safe_pickle_load",
            "resample_episode", "REPO_ROOT"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -82,13 +83,65 @@ def safe_pickle_load(path: Path) -> object:
                            path=path) from None
 
 
+Fold = tuple[list[Episode], list[Episode]]   # (train, test)
+
+
 @dataclass(frozen=True, slots=True)
 class SplitProtocol:
-    """A split as data: which episode ids train and which test. ``description`` says where it comes from."""
+    """A split as data: one or more (train, test) folds. ``description`` says where it comes from.
+
+    Cross-validation protocols (leave-one-subject-out) have a fold per held-out group; a run fits one model
+    per fold and scores the pooled test predictions, so every episode is predicted by a model that never saw
+    its subject.
+    """
 
     name: str
     description: str
-    assign: Callable[[Sequence[Episode]], tuple[list[Episode], list[Episode]]]  # episodes -> (train, test)
+    folds: Callable[[Sequence[Episode]], list[Fold]]   # episodes -> [(train, test), ...]
+
+
+def single_split(name: str, description: str,
+                 assign: Callable[[Sequence[Episode]], Fold]) -> SplitProtocol:
+    """A protocol with one (train, test) fold."""
+    return SplitProtocol(name, description, lambda eps: [assign(eps)])
+
+
+def leave_one_group_out(name: str, description: str, key: Callable[[Episode], str]) -> SplitProtocol:
+    """One fold per distinct ``key(episode)`` (e.g. the subject), that group held out for testing."""
+
+    def folds(eps: Sequence[Episode]) -> list[Fold]:
+        groups = sorted({key(e) for e in eps})
+        return [([e for e in eps if key(e) != g], [e for e in eps if key(e) == g]) for g in groups]
+
+    return SplitProtocol(name, description, folds)
+
+
+def leave_one_subject_out() -> SplitProtocol:
+    return leave_one_group_out("loso", "leave-one-subject-out: one fold per subject", lambda e: e.subject)
+
+
+def random_fraction_split(name: str, description: str, test_fraction: float, seed: int = 0,
+                          stratify: str | None = None) -> SplitProtocol:
+    """A seeded random split (e.g. paper 003's 75/25), stratified by a label when ``stratify`` names one."""
+    if not 0 < test_fraction < 1:
+        raise ConfigError(f"test_fraction must be in (0, 1), got {test_fraction}")
+
+    def assign(eps: Sequence[Episode]) -> Fold:
+        import hashlib
+
+        groups: dict[str, list[Episode]] = {}
+        for e in eps:
+            groups.setdefault(e.labels.get(stratify, "") if stratify else "", []).append(e)
+        test_ids: set[str] = set()
+        for g in sorted(groups):
+            members = sorted(groups[g], key=lambda e: e.id)
+            digest = hashlib.sha256(f"{seed}\0{name}\0{g}".encode()).digest()
+            order = np.random.default_rng(int.from_bytes(digest[:8], "little")).permutation(len(members))
+            k = int(round(test_fraction * len(members)))
+            test_ids.update(members[i].id for i in order[:k])
+        return [e for e in eps if e.id not in test_ids], [e for e in eps if e.id in test_ids]
+
+    return single_split(name, description, assign)
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,8 +180,8 @@ class Dataset:
         raise NotImplementedError
 
     def split_protocols(self) -> Mapping[str, SplitProtocol]:
-        return {"all": SplitProtocol("all", "every episode is a test episode (no training)",
-                                     lambda eps: ([], list(eps)))}
+        return {"all": single_split("all", "every episode is a test episode (no training)",
+                                    lambda eps: ([], list(eps)))}
 
     # -- public API ---------------------------------------------------------------------------------------------
     def _read(self, path: Path) -> Path:
@@ -151,11 +204,19 @@ class Dataset:
         self.episodes()
         return file_revision(set(self._files), self.root)
 
-    def split(self, name: str) -> tuple[list[Episode], list[Episode]]:
+    def folds(self, name: str) -> list[Fold]:
+        """The (train, test) folds of split protocol ``name``."""
         protocols = self.split_protocols()
         if name not in protocols:
             raise ConfigError(f"dataset {self.name!r} has no split {name!r}; expected one of {', '.join(protocols)}")
-        return protocols[name].assign(self.episodes())
+        return protocols[name].folds(self.episodes())
+
+    def split(self, name: str) -> Fold:
+        """The single (train, test) pair of a one-fold protocol."""
+        folds = self.folds(name)
+        if len(folds) != 1:
+            raise ConfigError(f"split {name!r} of {self.name!r} has {len(folds)} folds; use folds()")
+        return folds[0]
 
     def info(self) -> DatasetInfo:
         eps = self.episodes()

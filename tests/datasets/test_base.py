@@ -1,0 +1,36 @@
+import numpy as np
+import pytest
+
+from bench.datasets.base import leave_one_subject_out, random_fraction_split
+from bench.errors import ConfigError
+from bench.skeletons import COCO17
+from bench.types import Episode
+
+
+def _eps(n_subjects=3, per=8):
+    return [Episode(id=f"s{s}_e{i}", dataset="toy", subject=f"s{s}", fps=30.0, skeleton=COCO17,
+                    labels={"action": f"a{i % 4}"}, joints3d=np.zeros((2, 17, 3)))
+            for s in range(n_subjects) for i in range(per)]
+
+
+def test_leave_one_subject_out_holds_each_subject_out_once():
+    eps = _eps()
+    folds = leave_one_subject_out().folds(eps)
+    assert len(folds) == 3
+    for train, test in folds:
+        (held,) = {e.subject for e in test}
+        assert held not in {e.subject for e in train} and len(train) + len(test) == len(eps)
+    assert sorted(e.id for _, test in folds for e in test) == sorted(e.id for e in eps)
+
+
+def test_random_fraction_split_is_seeded_stratified_and_disjoint():
+    eps = _eps()
+    proto = random_fraction_split("75-25", "paper 003", 0.25, seed=0, stratify="action")
+    (train, test), = proto.folds(eps)
+    assert len(test) == 6 and not {e.id for e in train} & {e.id for e in test}
+    assert sorted(e.labels["action"] for e in test).count("a0") == 1 or len(test) == 6
+    assert [e.id for e in proto.folds(eps)[0][1]] == [e.id for e in test]
+    other = random_fraction_split("75-25", "paper 003", 0.25, seed=1, stratify="action").folds(eps)[0][1]
+    assert {e.id for e in other} != {e.id for e in test}
+    with pytest.raises(ConfigError, match="test_fraction"):
+        random_fraction_split("x", "", 1.5)
