@@ -27,8 +27,9 @@ def test_random_fraction_split_is_seeded_stratified_and_disjoint():
     eps = _eps()
     proto = random_fraction_split("75-25", "paper 003", 0.25, seed=0, stratify="action")
     (train, test), = proto.folds(eps)
-    assert len(test) == 6 and not {e.id for e in train} & {e.id for e in test}
-    assert sorted(e.labels["action"] for e in test).count("a0") == 1 or len(test) == 6
+    # 4 classes x 6 episodes: round(0.25 * 6) = 2 test episodes per class
+    assert len(test) == 8 and not {e.id for e in train} & {e.id for e in test}
+    assert all([e.labels["action"] for e in test].count(f"a{k}") == 2 for k in range(4))
     assert [e.id for e in proto.folds(eps)[0][1]] == [e.id for e in test]
     other = random_fraction_split("75-25", "paper 003", 0.25, seed=1, stratify="action").folds(eps)[0][1]
     assert {e.id for e in other} != {e.id for e in test}
