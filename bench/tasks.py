@@ -112,20 +112,28 @@ class FusionTask:
                 raise ConfigError(f"fusion protocol delay {d} s has no declared metric mpjpe@{_ms(d)}")
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "fusion", "v": 2, **asdict(self.protocol)}, sort_keys=True, default=str)
+        blob = json.dumps({"task": "fusion", "v": 3, **asdict(self.protocol)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
-        """One episode per (sequence, delay), resampled to the protocol rate, with 'upper' and 'full' streams."""
+        """One episode per (sequence, delay), resampled to the protocol rate, with 'upper' and 'full' streams.
+
+        Recorded streams (the D-LSAM release's IOBT and TDPT) are used as they are, the full-body one given the
+        protocol's delay; where a dataset has none, the sensor models simulate them from the ground truth.
+        """
         out = []
         for ep in episodes:
             base = resample_episode(ep, self.protocol.fps)
             if base.num_frames <= self.protocol.past_frames:
                 raise ConfigError(f"episode {ep.id!r} has {base.num_frames} frames at {self.protocol.fps} fps; "
                                   f"the fusion protocol needs more than {self.protocol.past_frames}")
+            recorded = {s.name: s for s in base.streams}
             for d in self.protocol.delays:
-                upper = self.protocol.upper.stream(base, seed)
-                full = replace(self.protocol.full, delay=d).stream(base, seed)
+                if "upper" in recorded and "full" in recorded:
+                    upper, full = recorded["upper"], replace(recorded["full"], delay=d)
+                else:
+                    upper = self.protocol.upper.stream(base, seed)
+                    full = replace(self.protocol.full, delay=d).stream(base, seed)
                 out.append(replace(base, id=f"{ep.id}@{_ms(d)}", streams=(upper, full),
                                    labels={**base.labels, "delay": _ms(d), "source_episode": ep.id}))
         return out

@@ -140,3 +140,19 @@ def test_score_rejects_bad_predictions(default_run):
         task.score([ep], [Prediction(ep.id, joints3d=bad)], 0)
     with pytest.raises(MethodError, match="no joints3d prediction"):
         task.score([ep], [], 0)
+
+
+def test_recorded_streams_are_used_with_the_protocol_delay(aistpp_episodes):
+    """A dataset that ships its own streams (D-LSAM's IOBT/TDPT at 60 Hz) keeps them, resampled to 30 fps."""
+    from bench.types import Stream
+
+    ep = aistpp_episodes[0]
+    t = np.arange(ep.num_frames) / ep.fps
+    up = Stream("upper", ep.joints3d[:, :13] + 0.001, t, tuple(range(13)))
+    full = Stream("full", ep.joints3d + 0.002, t, tuple(range(17)))
+    full.joints[5, 3] = np.nan  # a dropout survives resampling as interpolation from its neighbours
+    prepared = FusionTask().prepare([replace(ep, streams=(up, full))], seed=0)
+    assert [p.stream("full").delay for p in prepared] == [pytest.approx(0.1), pytest.approx(0.4)]
+    np.testing.assert_allclose(prepared[0].stream("full").joints[10], ep.joints3d[20] + 0.002)
+    np.testing.assert_allclose(prepared[0].stream("upper").joints, ep.joints3d[::2, :13] + 0.001)
+    assert np.isfinite(prepared[0].stream("full").joints).all()

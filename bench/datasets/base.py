@@ -229,11 +229,27 @@ class Dataset:
         )
 
 
-def resample_episode(ep: Episode, fps: float) -> Episode:
-    """Linearly interpolate the per-frame 3D joints to ``fps`` (as D-LSAM's loader does with interp1d).
+def _interp_rows(t_out: np.ndarray, t_src: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Linear interpolation of ``values (T, ...)`` along axis 0; NaN samples are skipped per channel."""
+    flat = values.reshape(values.shape[0], -1)
+    out = np.full((t_out.shape[0], flat.shape[1]), np.nan)
+    for c in range(flat.shape[1]):
+        ok = np.isfinite(flat[:, c])
+        if ok.sum() >= 2:
+            out[:, c] = np.interp(t_out, t_src[ok], flat[ok, c])
+        elif ok.sum() == 1:
+            out[:, c] = flat[ok, c][0]
+    return out.reshape(t_out.shape[0], *values.shape[1:])
 
-    Only ``joints3d`` and ``confidence`` are carried over; streams are built after resampling.
+
+def resample_episode(ep: Episode, fps: float) -> Episode:
+    """Linearly interpolate the per-frame 3D joints, confidences and streams to ``fps``.
+
+    As D-LSAM's loader does with ``interp1d``: output frames at ``k / fps`` from 0 to the last input time.
+    Streams are resampled on their own timestamps onto the same output grid, keeping their delay.
     """
+    from dataclasses import replace
+
     if ep.joints3d is None:
         raise ConfigError(f"episode {ep.id!r} has no 3D joints to resample")
     if fps <= 0:
@@ -243,11 +259,9 @@ def resample_episode(ep: Episode, fps: float) -> Episode:
     t_src = np.arange(ep.num_frames) / ep.fps
     n_out = int(np.floor(t_src[-1] * fps + 1e-9)) + 1
     t_out = np.arange(n_out) / fps
-    flat = ep.joints3d.reshape(ep.num_frames, -1)                          # (T, J*3)
-    out = np.stack([np.interp(t_out, t_src, flat[:, c]) for c in range(flat.shape[1])], axis=1)
-    conf = None
-    if ep.confidence is not None:
-        conf = np.stack([np.interp(t_out, t_src, ep.confidence[:, j]) for j in range(ep.confidence.shape[1])], axis=1)
-    from dataclasses import replace
-    return replace(ep, fps=float(fps), joints3d=out.reshape(n_out, *ep.joints3d.shape[1:]), confidence=conf,
+    joints = _interp_rows(t_out, t_src, ep.joints3d)                           # (T', J, 3)
+    conf = None if ep.confidence is None else _interp_rows(t_out, t_src, ep.confidence)
+    streams = tuple(replace(s, joints=_interp_rows(t_out, s.timestamps, s.joints), timestamps=t_out)
+                    for s in ep.streams)
+    return replace(ep, fps=float(fps), joints3d=joints, confidence=conf, streams=streams,
                    meta={**ep.meta, "resampled_from_fps": ep.fps})
