@@ -3,6 +3,9 @@
     bench ls datasets|baselines|metrics|tasks
     bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--store DIR] [--force]
     bench suite NAME [--store DIR] [--force]
+    bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
+               [--address ADDR] [--keep-going] [--store DIR] [--force]
+    bench rescore [RECORD ...] [--store DIR]
     bench leaderboard [--store DIR] [--out DIR] [--print]
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
@@ -19,7 +22,7 @@ import json
 import sys
 from pathlib import Path
 
-from bench.errors import BenchError
+from bench.errors import BenchError, ConfigError
 
 __all__ = ["main"]
 
@@ -121,6 +124,65 @@ def _cmd_suite(args) -> int:
     for i, cell in enumerate(cells, start=1):
         console.rule(f"[{i}/{len(cells)}] {cell.method} · {cell.dataset}")
         _run_one(cell, args, console)
+    return 0
+
+
+def _cmd_grid(args) -> int:
+    from rich.table import Table
+
+    from bench.grid import expand, run_grid
+
+    if args.suite:
+        from bench.suites import get_suite
+
+        cells = list(get_suite(args.suite))
+    else:
+        if not args.methods or not args.datasets:
+            raise ConfigError("bench grid needs --suite NAME, or --methods and --datasets")
+        cells = expand(args.methods.split(","), args.datasets.split(","),
+                       seeds=[int(s) for s in args.seeds.split(",")], task=args.task, split=args.split,
+                       limit=args.limit)
+    console = _console()
+    counts = {"ran": 0, "skipped": 0, "failed": 0}
+    progress = _cell_progress(console, len(cells))
+    with progress:
+        bar = progress.add_task("cells", total=len(cells))
+
+        def on_outcome(o) -> None:
+            counts[o.status] += 1
+            progress.advance(bar)
+
+        outcomes = run_grid(cells, store=args.store, executor=args.executor, workers=args.workers,
+                            address=args.address, force=args.force, keep_going=args.keep_going,
+                            data_root=args.data_root, on_outcome=on_outcome)
+    table = Table("method", "dataset", "task", "seed", "status", "record / error", title="grid")
+    for o in outcomes:
+        c = o.cell
+        table.add_row(c.method, c.dataset, c.task or "", str(c.seed), o.status,
+                      o.record or (o.error or "").splitlines()[0])
+    console.print(table)
+    console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed")
+    return 1 if counts["failed"] else 0
+
+
+def _cell_progress(console, total: int):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=console, transient=True, disable=not console.is_terminal)
+
+
+def _cmd_rescore(args) -> int:
+    from bench.results import Store
+    from bench.runner import rescore
+
+    store = Store(args.store)
+    paths = [Path(p) for p in args.records] or [p for p, _ in store.records()]
+    console = _console()
+    for path in paths:
+        res = rescore(path, store, data_root=args.data_root)
+        state = "unchanged" if res.skipped else "rescored"
+        console.print(f"{state}: {_rel(res.path)}")
     return 0
 
 
@@ -235,6 +297,28 @@ def _parser() -> argparse.ArgumentParser:
     suite.add_argument("name")
     store_opts(suite)
     suite.set_defaults(fn=_cmd_suite)
+
+    grid = sub.add_parser("grid", help="run many cells through an executor (local process pool or Ray)")
+    grid.add_argument("--suite", default=None, help="run a declared suite's cells")
+    grid.add_argument("--methods", default=None, help="comma-separated method names")
+    grid.add_argument("--datasets", default=None, help="comma-separated dataset names")
+    grid.add_argument("--seeds", default="0", help="comma-separated seeds (default 0)")
+    grid.add_argument("--task", default=None)
+    grid.add_argument("--split", default=None)
+    grid.add_argument("--limit", type=int, default=None)
+    grid.add_argument("--executor", default="local", choices=["local", "ray"])
+    grid.add_argument("--workers", type=int, default=None, help="parallel cells (default: CPU count)")
+    grid.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
+    grid.add_argument("--keep-going", action="store_true", help="record failed cells under failures/ and go on")
+    grid.add_argument("--data-root", default=None)
+    store_opts(grid)
+    grid.set_defaults(fn=_cmd_grid)
+
+    rs = sub.add_parser("rescore", help="recompute metrics from stored predictions (no inference)")
+    rs.add_argument("records", nargs="*", help="record files (default: every record in the store)")
+    rs.add_argument("--store", default=None)
+    rs.add_argument("--data-root", default=None)
+    rs.set_defaults(fn=_cmd_rescore)
 
     lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
     lb.add_argument("--store", default=None)

@@ -13,14 +13,16 @@ record without its predictions.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import io
 import json
 import os
 import tempfile
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
@@ -28,16 +30,20 @@ from bench.errors import StoreError
 from bench.types import LatencyStats, MetricValue, Prediction, RunRecord
 
 __all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "record_to_json", "record_from_json",
-           "atomic_write_bytes"]
+           "atomic_write_bytes", "remove_stale_temporaries"]
 
 SCHEMA_VERSION = 1
 DEFAULT_STORE = Path(__file__).resolve().parents[1] / "leaderboards" / "results"
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers never see a partial file."""
+    """Write ``data`` to ``path`` so that readers never see a partial file.
+
+    The temporary file's name carries the writer's pid, so a writer killed mid-write leaves a file that
+    :func:`remove_stale_temporaries` can recognise as orphaned.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -55,6 +61,30 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         os.fsync(dir_fd)
     finally:
         os.close(dir_fd)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder: Path) -> int:
+    """Delete temporary files left by writers that no longer run; returns how many were removed."""
+    removed = 0
+    if not folder.is_dir():
+        return 0
+    for tmp in folder.glob(".*.tmp"):
+        parts = tmp.name.split(".")
+        pid = next((int(p) for p in reversed(parts[:-2]) if p.isdigit()), None)
+        if pid is not None and not _pid_alive(pid):
+            tmp.unlink(missing_ok=True)
+            removed += 1
+    return removed
 
 
 def cell_stem(task: str, dataset: str, split: str, method: str, seed: int) -> str:
@@ -116,6 +146,23 @@ class Store:
 
     def predictions_path(self, stem: str) -> Path:
         return self.root / "predictions" / f"{stem}.npz"
+
+    @contextmanager
+    def lock(self, stem: str) -> Iterator[None]:
+        """An exclusive lock on one cell across processes (POSIX advisory lock on ``locks/<stem>.lock``).
+
+        It also clears temporaries orphaned by killed writers, which only a lock holder may safely do.
+        """
+        lock_dir = self.root / "locks"
+        lock_dir.mkdir(parents=True, exist_ok=True)
+        with open(lock_dir / f"{stem}.lock", "a+") as fh:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+            try:
+                remove_stale_temporaries(self.records_dir)
+                remove_stale_temporaries(self.root / "predictions")
+                yield
+            finally:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
     def get(self, stem: str) -> RunRecord | None:
         path = self.record_path(stem)

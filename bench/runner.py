@@ -22,7 +22,7 @@ from bench.results import SCHEMA_VERSION, Store, cell_stem
 from bench.tasks import get_task, task_impl
 from bench.types import Episode, Prediction, RunRecord
 
-__all__ = ["Cell", "CellResult", "run_cell", "resolve_task"]
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "run_cell", "rescore", "resolve_task"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,13 +91,21 @@ def _predict(method: Method, episodes: Sequence[Episode], progress) -> list[Pred
     return preds
 
 
-def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
-             limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
-             data_root: str | Path | None = None, progress: bool = False,
-             latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
-    """Run one cell and store its record atomically; skip it when the store has a record with the same key."""
-    t_start = time.perf_counter()
-    store = store if isinstance(store, Store) else Store(store)
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """Everything a cell needs before any method code runs."""
+
+    key: dict
+    stem: str
+    task: str
+    impl: object
+    method_cls: type[Method]
+    dataset: object
+    folds: list
+
+
+def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
+          data_root: str | Path | None) -> _Plan:
     method_cls = baselines.get(method)
     task_name = resolve_task(method_cls, task)
     spec = get_task(task_name)
@@ -112,30 +120,49 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     folds = [(train, test) for train, test in folds if test]
     if not folds:
         raise ConfigError(f"split {split_name!r} of dataset {dataset!r} has no test episodes")
-    model = method_cls(seed=seed)
     key = {
         "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
-        "method": method_cls.name, "method_version": method_cls.version, "config_hash": config_hash(model),
-        "seed": seed, "protocol_hash": impl.protocol_hash(), "limit": limit,
+        "method": method_cls.name, "method_version": method_cls.version,
+        "config_hash": config_hash(method_cls(seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
+        "inputs_hash": impl.inputs_hash(), "limit": limit,
     }
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed)
-    if not force and store.matches(stem, key):
-        return CellResult(store.get(stem), store.record_path(stem), skipped=True)  # type: ignore[arg-type]
+    return _Plan(key, stem, task_name, impl, method_cls, ds, folds)
 
+
+def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
+             limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
+             data_root: str | Path | None = None, progress: bool = False,
+             latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
+    """Run one cell and store its record atomically; skip it when the store has a record with the same key.
+
+    A lock per cell makes a second process that asks for the same cell wait, then find the record and skip.
+    """
+    t_start = time.perf_counter()
+    store = store if isinstance(store, Store) else Store(store)
+    plan = _plan(method, dataset, task, split, seed, limit, data_root)
+    with store.lock(plan.stem):
+        if not force and store.matches(plan.stem, plan.key):
+            return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
+        return _execute(plan, store, seed, progress, latency, t_start)
+
+
+def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: LatencyProtocol,
+             t_start: float) -> CellResult:
+    impl, method_cls = plan.impl, plan.method_cls
     test_eps: list[Episode] = []
     preds: list[Prediction] = []
     with _progress(progress) as bar:
-        for train, test in folds:  # one model per fold: cross-validation never lets a model see its test subject
-            fold_model = model if len(folds) == 1 else method_cls(seed=seed)
+        for train, test in plan.folds:  # one model per fold: cross-validation never lets a model see its test subject
+            model = method_cls(seed=seed)
             if train:
-                fold_model.fit(impl.prepare(train, seed), task_name)
+                model.fit(impl.prepare(train, seed), plan.task)
             fold_eps = impl.prepare(test, seed)
-            preds.extend(_predict(fold_model, fold_eps, bar))
+            preds.extend(_predict(model, fold_eps, bar))
             test_eps.extend(fold_eps)
     metrics = impl.score(test_eps, preds, seed)
-    model = fold_model  # latency and complexity of the last fold's model
 
-    lat = None
+    lat = None  # latency and complexity are those of the last fold's model
     step = model.latency_step(test_eps[0])
     if step is not None:
         lat = measure_latency(step, warmup=latency.warmup, iterations=latency.iterations, threads=latency.threads,
@@ -148,11 +175,48 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
         module, input_shape = tm
         complexity = {k: float(v) for k, v in measure(module, input_shape).items()}
 
-    pred_ref = store.write_predictions(stem, preds)
+    pred_ref = store.write_predictions(plan.stem, preds)
     record = RunRecord(
-        schema_version=SCHEMA_VERSION, key=key, metrics=tuple(metrics), latency=lat, complexity=complexity,
+        schema_version=SCHEMA_VERSION, key=plan.key, metrics=tuple(metrics), latency=lat, complexity=complexity,
         provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
-        synthetic=ds.synthetic, n_episodes=sum(len(test) for _, test in folds),
+        synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds),
     )
-    path = store.write_record(stem, record)
+    path = store.write_record(plan.stem, record)
+    return CellResult(record, path, skipped=False)
+
+
+def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:
+    """Score a stored run again under the current metric protocol from its stored predictions.
+
+    No method code runs: the test episodes are rebuilt from the dataset (whose revision must match the
+    record's) and the task's current ``score`` is applied to the predictions the record points at.
+    """
+    t_start = time.perf_counter()
+    old = store.get(record_path.stem)
+    if old is None:
+        raise ConfigError(f"no record {record_path} in store {store.root}")
+    k = old.key
+    plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
+                 k.get("limit"), data_root)  # type: ignore[arg-type]
+    if plan.key["dataset_revision"] != k["dataset_revision"]:
+        raise ConfigError(f"{record_path}: dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, "
+                          f"the record was made on {k['dataset_revision']}; re-run the cell instead")
+    if plan.key["inputs_hash"] != k.get("inputs_hash"):
+        raise ConfigError(f"{record_path}: the task's inputs changed since this run (inputs hash "
+                          f"{k.get('inputs_hash')} -> {plan.key['inputs_hash']}); re-run the cell instead")
+    episodes = [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
+    preds = store.load_predictions(old)
+    if [p.episode_id for p in preds] != [e.id for e in episodes]:
+        raise ConfigError(f"{record_path}: stored predictions are for other episodes than the task prepares")
+    metrics = plan.impl.score(episodes, preds, int(k["seed"]))
+    key = {**k, "protocol_hash": plan.key["protocol_hash"]}
+    if not any(m1 != m2 for m1, m2 in zip(metrics, old.metrics)) and key == dict(k):
+        return CellResult(old, record_path, skipped=True)  # nothing changed
+    provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k["protocol_hash"],
+                  "inference_provenance": dict(old.provenance)}
+    from dataclasses import replace
+
+    record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance)
+    with store.lock(plan.stem):
+        path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)

@@ -81,6 +81,8 @@ class TaskImpl(Protocol):
 
     def protocol_hash(self) -> str: ...
 
+    def inputs_hash(self) -> str: ...
+
 
 @dataclass(frozen=True, slots=True)
 class FusionProtocol:
@@ -112,7 +114,15 @@ class FusionTask:
                 raise ConfigError(f"fusion protocol delay {d} s has no declared metric mpjpe@{_ms(d)}")
 
     def protocol_hash(self) -> str:
+        """Everything that decides the numbers: the inputs and the scoring."""
         blob = json.dumps({"task": "fusion", "v": 3, **asdict(self.protocol)}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def inputs_hash(self) -> str:
+        """What ``prepare`` depends on: stored predictions can be re-scored while this stays the same."""
+        p = self.protocol
+        blob = json.dumps({"task": "fusion", "v": 1, "fps": p.fps, "delays": p.delays, "upper": asdict(p.upper),
+                           "full": asdict(p.full)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:

@@ -1,0 +1,150 @@
+"""Grids, resume after SIGKILL, concurrent writers, re-scoring without inference."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from bench.grid import expand, run_grid
+from bench.results import Store
+from bench.runner import rescore, run_cell
+
+BENCH = Path(sys.executable).with_name("bench")
+
+
+def _values(store: Store) -> dict:
+    return {p.name: [(m.name, m.value, m.ci_low, m.ci_high) for m in r.metrics] for p, r in store.records()}
+
+
+def _all_records_parse(store: Store) -> int:
+    n = 0
+    for path in store.records_dir.glob("*.json"):
+        json.loads(path.read_text())  # raises on a partial file
+        n += 1
+    return n
+
+
+def test_local_pool_matches_sequential(tmp_path):
+    cells = expand(["hold-last", "ekf"], ["aistpp"], seeds=[0, 1])
+    seq, par = Store(tmp_path / "seq"), Store(tmp_path / "par")
+    a = run_grid(cells, store=seq, workers=1)
+    b = run_grid(cells, store=par, workers=2)
+    assert [o.status for o in a] == [o.status for o in b] == ["ran"] * 4
+    assert _values(seq) == _values(par)
+    assert [o.status for o in run_grid(cells, store=par, workers=2)] == ["skipped"] * 4
+
+
+def test_ray_executor_gives_the_same_records(tmp_path, monkeypatch):
+    ray = pytest.importorskip("ray")
+    monkeypatch.setenv("RAY_TMPDIR", "/tmp")
+    cells = expand(["hold-last", "ekf"], ["aistpp"], seeds=[0])
+    seq, distributed = Store(tmp_path / "seq"), Store(tmp_path / "ray")
+    run_grid(cells, store=seq, workers=1)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        outcomes = run_grid(cells, store=distributed, executor="ray")
+    finally:
+        ray.shutdown()
+    assert [o.status for o in outcomes] == ["ran", "ran"]
+    assert _values(seq) == _values(distributed)
+
+
+def test_keep_going_records_failures_and_continues(tmp_path):
+    cells = expand(["hold-last"], ["aistpp"], split="nope") + expand(["ekf"], ["aistpp"])
+    store = Store(tmp_path / "s")
+    with pytest.raises(Exception, match="--keep-going"):
+        run_grid(cells, store=store, workers=1)
+    outcomes = run_grid(cells, store=store, workers=1, keep_going=True)
+    assert [o.status for o in outcomes] == ["failed", "ran"]
+    (note,) = (store.root / "failures").glob("*.json")
+    assert "has no split 'nope'" in json.loads(note.read_text())["error"]
+
+
+def test_sigkill_mid_grid_then_resume_runs_only_the_missing_cells(tmp_path):
+    store = Store(tmp_path / "s")
+    args = [str(BENCH), "grid", "--methods", "ekf", "--datasets", "aistpp", "--seeds", "0,1,2,3,4,5",
+            "--workers", "1", "--store", str(store.root)]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and _count(store) < 2:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = {p.name: p.stat().st_mtime_ns for p in store.records_dir.glob("*.json")}
+    assert 2 <= len(done_before) < 6, "the kill should land part-way through the grid"
+    assert _all_records_parse(store) == len(done_before)           # nothing partial or corrupt
+
+    out = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert f"{6 - len(done_before)} ran, {len(done_before)} skipped" in out.stdout
+    after = {p.name: p.stat().st_mtime_ns for p in store.records_dir.glob("*.json")}
+    assert len(after) == 6 and all(after[n] == t for n, t in done_before.items())   # untouched
+    assert not list(store.records_dir.glob(".*.tmp"))                               # orphans cleared
+    for _, rec in store.records():
+        assert len(store.load_predictions(rec)) == 2
+
+
+def _count(store: Store) -> int:
+    return len(list(store.records_dir.glob("*.json"))) if store.records_dir.is_dir() else 0
+
+
+def test_two_processes_writing_one_store_lose_nothing(tmp_path):
+    store = tmp_path / "s"
+    cmds = [[str(BENCH), "run", m, "aistpp", "--store", str(store), "--seed", str(s)]
+            for m, s in (("ekf", 0), ("hold-last", 0), ("ekf", 0), ("hold-last", 1))]
+    procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for c in cmds]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    s = Store(store)
+    assert _all_records_parse(s) == 3
+    assert sorted(p.name for p, _ in s.records()) == [
+        "fusion__aistpp__all__ekf__seed0.json", "fusion__aistpp__all__hold-last__seed0.json",
+        "fusion__aistpp__all__hold-last__seed1.json"]
+    # the duplicated cell ran once: the second process waited on the cell lock, then found the record
+    assert sum("skipped" in o for o, _ in outs) == 1
+
+
+def test_rescore_uses_stored_predictions_and_calls_no_method_code(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from bench.baselines.ekf import EKF
+    from bench.tasks import FusionTask
+
+    store = Store(tmp_path / "s")
+    res = run_cell("ekf", "aistpp", store=store)
+    tampered = replace(res.record, metrics=tuple(replace(m, value=9.9) for m in res.record.metrics))
+    store.write_record(res.path.stem, tampered)
+
+    def boom(*a, **k):
+        raise AssertionError("method code ran during rescore")
+
+    monkeypatch.setattr(EKF, "predict", boom)
+    monkeypatch.setattr(EKF, "fit", boom)
+    monkeypatch.setattr(EKF, "latency_step", boom)
+    again = rescore(res.path, store)
+    assert [m.value for m in again.record.metrics] == [m.value for m in res.record.metrics]
+
+    # a new metric protocol: only the root-relative variant, under a new protocol hash
+    monkeypatch.setattr(FusionTask, "_VARIANTS", (("mpjpe", "all", True),))
+    monkeypatch.setattr(FusionTask, "protocol_hash", lambda self: "new-protocol")
+    new = rescore(res.path, store)
+    assert [m.name for m in new.record.metrics] == ["mpjpe@100ms", "mpjpe@400ms"]
+    assert new.record.key["protocol_hash"] == "new-protocol"
+    assert new.record.provenance["rescored_from_protocol"] == res.record.key["protocol_hash"]
+    assert new.record.latency == res.record.latency and new.record.predictions == res.record.predictions
+
+
+def test_rescore_refuses_changed_inputs(tmp_path, monkeypatch):
+    from bench.errors import ConfigError
+    from bench.tasks import FusionTask
+
+    store = Store(tmp_path / "s")
+    res = run_cell("hold-last", "aistpp", store=store)
+    monkeypatch.setattr(FusionTask, "inputs_hash", lambda self: "other-inputs")
+    with pytest.raises(ConfigError, match="inputs changed"):
+        rescore(res.path, store)
