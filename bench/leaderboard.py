@@ -1,7 +1,8 @@
 """Leaderboard tables built from the results store alone, deterministically (same store, same bytes).
 
 ``build(store, out_dir)`` writes ``README.md`` (one table per (task, dataset), ranked by the task's primary
-metric, then the papers' reported numbers per task) and one CSV per table. Nothing here reads the clock.
+metric, then the papers' reported numbers per task), one CSV per table, plots (``plots/*.png``) and a static
+``index.html``. Nothing here reads the clock.
 """
 
 from __future__ import annotations
@@ -115,27 +116,50 @@ def _md_table(columns: tuple[str, ...], rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _claims_block(task: str) -> str:
+def _claims_tables(task: str) -> tuple[list[tuple[str, tuple[str, ...], list[tuple[str, ...]]]], str]:
+    """The papers' numbers for ``task`` as (title, columns, rows) tables, and the conditions they hold under."""
     claims = claims_for(task)
     if not claims:
-        return ""
-    metrics = sorted({c.metric for c in claims})
+        return [], ""
     cats = list(dict.fromkeys(c.category for c in claims))
-    out = [f"#### Reported in the papers ({task}) — their numbers, measured on their data\n"]
-    for metric in metrics:
+    out = []
+    for metric in sorted({c.metric for c in claims}):
         sub = [c for c in claims if c.metric == metric]
-        methods = list(dict.fromkeys((c.paper, c.table, c.method) for c in sub))
         rows = []
-        for paper, table, method in methods:
+        for paper, table, method in dict.fromkeys((c.paper, c.table, c.method) for c in sub):
             vals = {c.category: c.value for c in sub if (c.paper, c.table, c.method) == (paper, table, method)}
-            rows.append((f"{method}", f"paper {paper}, {table}", *[_fmt(vals.get(cat)) for cat in cats]))
-        unit = sub[0].unit
-        out.append(f"{metric} ({unit}):\n\n" + _md_table(("method", "source", *cats), rows))
-    out.append(f"Conditions: {claims[0].conditions}. Not comparable one to one with the tables above.\n")
+            rows.append((method, f"paper {paper}, {table}", *[_fmt(vals.get(cat)) for cat in cats]))
+        out.append((f"{metric} ({sub[0].unit})", ("method", "source", *cats), rows))
+    return out, claims[0].conditions
+
+
+def _claims_block(task: str) -> str:
+    tabs, conditions = _claims_tables(task)
+    if not tabs:
+        return ""
+    out = [f"#### Reported in the papers ({task}) — their numbers, measured on their data\n"]
+    out += [f"{title}:\n\n" + _md_table(cols, rows) for title, cols, rows in tabs]
+    out.append(f"Conditions: {conditions}. Not comparable one to one with the tables above.\n")
     return "\n".join(out)
 
 
-def render_markdown(tabs: list[Table]) -> str:
+def _claims_html(task: str) -> str:
+    import html
+
+    tabs, conditions = _claims_tables(task)
+    if not tabs:
+        return ""
+    e = html.escape
+    parts = []
+    for title, cols, rows in tabs:
+        parts.append(f"<h3>{e(title)}</h3><table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in cols)
+                     + "</tr></thead><tbody>" + "".join("<tr>" + "".join(f"<td>{e(v)}</td>" for v in r) + "</tr>"
+                                                       for r in rows) + "</tbody></table>")
+    parts.append(f'<p class="note">Conditions: {e(conditions)}. Not comparable one to one with our tables.</p>')
+    return "".join(parts)
+
+
+def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path | None = None) -> str:
     parts = [HEADER, "# hri-bench leaderboards\n",
              "Every number below comes from a run record in the store (linked in the last column). "
              "Values are means with seeded bootstrap 95% CIs over `n` units (the unit is named in each record). "
@@ -149,6 +173,9 @@ def render_markdown(tabs: list[Table]) -> str:
         for t in by_task[task]:
             parts.append(f"### {t.task} on {t.dataset}\n\n" + _md_table(t.columns, t.rows)
                          + f"\nCSV: [{t.slug}.csv]({t.slug}.csv)\n")
+            for img in (plots or {}).get((t.task, t.dataset), []):
+                rel = img.relative_to(out_dir) if out_dir is not None else img
+                parts.append(f"![{img.stem}]({rel})\n")
         block = _claims_block(task)
         if block:
             parts.append(block)
@@ -158,19 +185,35 @@ def render_markdown(tabs: list[Table]) -> str:
 
 
 def build(store: Store, out_dir: Path) -> list[Path]:
-    """Rebuild README.md and the CSVs under ``out_dir`` from ``store``; stale CSVs are removed."""
+    """Rebuild README.md, index.html, the CSVs and the plots under ``out_dir`` from ``store``.
+
+    Files of tables that no longer exist are removed, so the folder always mirrors the store.
+    """
+    from bench.leaderboard_html import render_html
+    from bench.plots import draw_all
+
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
+    df = store.frame()
+    plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}) if not df.empty else {}
     written = []
-    keep = {f"{t.slug}.csv" for t in tabs}
+    keep_csv = {f"{t.slug}.csv" for t in tabs}
     for old in out_dir.glob("*__*.csv"):
-        if old.name not in keep:
+        if old.name not in keep_csv:
+            old.unlink()
+    keep_png = {p for paths in plots.values() for p in paths}
+    for old in (out_dir / "plots").glob("*.png") if (out_dir / "plots").is_dir() else []:
+        if old not in keep_png:
             old.unlink()
     for t in tabs:
         path = out_dir / f"{t.slug}.csv"
         atomic_write_bytes(path, t.csv.encode())
         written.append(path)
+    written += sorted(keep_png)
     readme = out_dir / "README.md"
-    atomic_write_bytes(readme, render_markdown(tabs).encode())
-    written.append(readme)
+    atomic_write_bytes(readme, render_markdown(tabs, plots, out_dir).encode())
+    page = out_dir / "index.html"
+    claims = {task: _claims_html(task) for task in {t.task for t in tabs}}
+    atomic_write_bytes(page, render_html(tabs, plots, claims, out_dir).encode())
+    written += [readme, page]
     return written

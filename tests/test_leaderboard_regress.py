@@ -19,9 +19,11 @@ def filled(store):
 
 def test_leaderboard_is_byte_identical_when_regenerated(filled, tmp_path):
     out = tmp_path / "lb"
-    first = {p.name: p.read_bytes() for p in build(filled, out)}
-    second = {p.name: p.read_bytes() for p in build(filled, out)}
-    assert first == second and set(first) == {"README.md", "fusion__aistpp.csv"}
+    first = {str(p.relative_to(out)): p.read_bytes() for p in build(filled, out)}
+    second = {str(p.relative_to(out)): p.read_bytes() for p in build(filled, out)}
+    assert first == second
+    assert set(first) == {"README.md", "index.html", "fusion__aistpp.csv", "plots/fusion__aistpp__mpjpe_vs_delay.png",
+                          "plots/fusion__aistpp__primary_vs_latency.png"}
     text = first["README.md"].decode()
     assert "| 1 | hold-last |" in text or "| 1 | ekf |" in text
     assert "Reported in the papers (fusion)" in text and "paper 001 (D-LSAM), Table 2" in text
@@ -68,8 +70,9 @@ def test_committed_leaderboards_are_what_the_committed_store_regenerates(tmp_pat
     committed = DEFAULT_STORE.parent
     shutil.copytree(DEFAULT_STORE, tmp_path / DEFAULT_STORE.name)   # same relative links as the committed files
     written = build(Store(tmp_path / DEFAULT_STORE.name), tmp_path)
-    expected = {p.name for p in committed.glob("*__*.csv")} | {"README.md"}
-    assert {p.name for p in written} == expected
+    expected = ({p.name for p in committed.glob("*__*.csv")} | {"README.md", "index.html"}
+                | {f"plots/{p.name}" for p in (committed / "plots").glob("*.png")})
+    assert {str(p.relative_to(tmp_path)) for p in written} == expected
     for name in expected:
         assert (committed / name).read_bytes() == (tmp_path / name).read_bytes(), \
             f"leaderboards/{name} is stale: run `bench leaderboard`"
