@@ -6,6 +6,7 @@
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
                [--address ADDR] [--keep-going] [--store DIR] [--force]
     bench rescore [RECORD ...] [--store DIR]
+    bench compare A B                  (two records or two stores)
     bench leaderboard [--store DIR] [--out DIR] [--print]
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
@@ -186,6 +187,21 @@ def _cmd_rescore(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from rich.table import Table
+
+    from bench.compare import compare_paths
+
+    diffs = compare_paths(Path(args.a), Path(args.b))
+    table = Table("cell", "metric", "A", "B", "B - A", "better", "95% CIs", title=f"A = {args.a}   B = {args.b}")
+    for d in diffs:
+        fmt = (lambda v: "–" if v is None else f"{v:.4g}")
+        overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
+        table.add_row(d.cell, f"{d.metric} ({d.unit})", fmt(d.a), fmt(d.b), fmt(d.delta), d.better, overlap)
+    _console().print(table)
+    return 0
+
+
 def _cmd_leaderboard(args) -> int:
     from bench.leaderboard import build, tables
     from bench.results import Store
@@ -319,6 +335,11 @@ def _parser() -> argparse.ArgumentParser:
     rs.add_argument("--store", default=None)
     rs.add_argument("--data-root", default=None)
     rs.set_defaults(fn=_cmd_rescore)
+
+    cmp_ = sub.add_parser("compare", help="per-metric differences of two records or two stores, CI overlap")
+    cmp_.add_argument("a", help="a record JSON or a store folder")
+    cmp_.add_argument("b", help="a record JSON or a store folder")
+    cmp_.set_defaults(fn=_cmd_compare)
 
     lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
     lb.add_argument("--store", default=None)
