@@ -7,6 +7,7 @@
                [--address ADDR] [--keep-going] [--store DIR] [--force]
     bench rescore [RECORD ...] [--store DIR]
     bench compare A B                  (two records or two stores)
+    bench latency-check BENCH.json [--ratio 3] [--update]
     bench leaderboard [--store DIR] [--out DIR] [--print]
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
@@ -32,6 +33,13 @@ def _console():
     from rich.console import Console
 
     return Console(highlight=False)
+
+
+def escape(text: str) -> str:
+    """Text shown in a rich table verbatim ("[ekf]" is not markup)."""
+    from rich.markup import escape as _escape
+
+    return _escape(text)
 
 
 def _cmd_ls(args) -> int:
@@ -160,7 +168,7 @@ def _cmd_grid(args) -> int:
     for o in outcomes:
         c = o.cell
         table.add_row(c.method, c.dataset, c.task or "", str(c.seed), o.status,
-                      o.record or (o.error or "").splitlines()[0])
+                      escape(o.record or (o.error or "").splitlines()[0]))
     console.print(table)
     console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed")
     return 1 if counts["failed"] else 0
@@ -199,6 +207,34 @@ def _cmd_compare(args) -> int:
         overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
         table.add_row(d.cell, f"{d.metric} ({d.unit})", fmt(d.a), fmt(d.b), fmt(d.delta), d.better, overlap)
     _console().print(table)
+    return 0
+
+
+def _cmd_latency_check(args) -> int:
+    from rich.table import Table
+
+    from bench.latency_gate import DEFAULT_LATENCY_BASELINE, check, update
+
+    baseline = Path(args.baseline) if args.baseline else DEFAULT_LATENCY_BASELINE
+    console = _console()
+    if args.update:
+        n = update(Path(args.bench_json), baseline)
+        console.print(f"latency baseline {baseline} now holds {n} medians for this machine")
+        return 0
+    same_machine, findings = check(Path(args.bench_json), baseline, ratio=args.ratio)
+    table = Table("benchmark", "baseline (ms)", "now (ms)", "ratio", "status", title=f"latency check ({args.ratio:g}x)")
+    for f in findings:
+        table.add_row(escape(f.name.split("::")[-1]), "–" if f.baseline_ms is None else f"{f.baseline_ms:.4g}",
+                      f"{f.current_ms:.4g}", "–" if f.ratio is None else f"{f.ratio:.2f}", f.status)
+    console.print(table)
+    slow = [f for f in findings if f.status == "slower"]
+    if not same_machine:
+        console.print("another kind of machine than the baseline's: reported, not gated")
+        return 0
+    if slow:
+        console.print(f"[bold red]{len(slow)} benchmark(s) more than {args.ratio:g}x slower than the stored run[/bold red]")
+        return 1
+    console.print("[green]latency within the allowed ratio[/green]")
     return 0
 
 
@@ -340,6 +376,13 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("a", help="a record JSON or a store folder")
     cmp_.add_argument("b", help="a record JSON or a store folder")
     cmp_.set_defaults(fn=_cmd_compare)
+
+    lc = sub.add_parser("latency-check", help="compare pytest-benchmark medians with the stored latency run")
+    lc.add_argument("bench_json", help="a pytest-benchmark --benchmark-json file")
+    lc.add_argument("--baseline", default=None, help="default leaderboards/latency_baseline.json")
+    lc.add_argument("--ratio", type=float, default=3.0, help="fail beyond this slowdown (default 3)")
+    lc.add_argument("--update", action="store_true", help="store this run as the baseline for this machine")
+    lc.set_defaults(fn=_cmd_latency_check)
 
     lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
     lb.add_argument("--store", default=None)
