@@ -8,6 +8,21 @@ __all__ = ["datasets", "baselines", "metrics"]
 
 datasets: Registry = Registry("dataset", {
     "aistpp": ("bench.datasets.aistpp:AISTPP", "AIST++ dance 3D keypoints (real sample: 1 sequence, 60 fps)"),
+    "coco": ("bench.datasets.coco:COCOKeypoints",
+             "COCO person keypoints, one episode per image (real sample: 4 images, 14 persons)"),
+    "mpii": ("bench.datasets.mpii:MPII",
+             "MPII Human Pose, HRNet/mmpose JSON, one episode per image (real sample: 5 persons; no head boxes)"),
+    "posetrack18": ("bench.datasets.posetrack18:PoseTrack18",
+                    "PoseTrack18 pose tracking, one episode per video (real sample: 3 labelled frames + 5-frame clip)"),
+    "cad60": ("bench.datasets.cad60:CAD60Dataset",
+              "CAD-60 Kinect skeletons, 12 activities + still/random (real label sample: 68 sequences, no joints)"),
+    "kard": ("bench.datasets.kard:KARD", "KARD Kinect skeletons of 18 activities (15 joints, 30 fps nominal)"),
+    "gestures": ("bench.datasets.gestures:Gestures", "elderly gesture commands of paper 002 (the project's own format)"),
+    "dance": ("bench.datasets.dance:Dance", "dance videos in paper 000's set format: COCO-17 2D, track ids, tempo, moves"),
+    "dlsam": ("bench.datasets.dlsam:DLSAM",
+              "D-LSAM release: Quest 3 upper body + smartphone full body + multi-camera truth (Unity-18, 60 Hz)"),
+    "mcap": ("bench.datasets.mcap_skeleton:MCAPSkeleton",
+             "a folder of MCAP recordings of skeleton topics (ground truth, streams, predictions)"),
 })
 
 baselines: Registry = Registry("method", {

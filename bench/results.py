@@ -111,6 +111,7 @@ def record_from_json(text: str, path: Path) -> RunRecord:
             schema_version=raw["schema_version"], key=raw["key"], metrics=metrics, latency=latency,
             complexity=raw.get("complexity", {}), provenance=raw["provenance"], predictions=raw["predictions"],
             config=raw.get("config", {}), synthetic=bool(raw["synthetic"]), n_episodes=int(raw["n_episodes"]),
+            extras=raw.get("extras", {}),
         )
     except (KeyError, TypeError) as exc:
         raise StoreError(f"{path}: record is missing or has a malformed field ({exc})") from None

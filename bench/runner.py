@@ -111,7 +111,7 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
     spec = get_task(task_name)
     impl = task_impl(task_name)
     ds = datasets.get(dataset)(root=data_root)
-    split_name = split or spec.default_split
+    split_name = ds.resolve_split(split, spec.default_split)
     folds = ds.folds(split_name)
     if limit is not None:
         if limit < 1:
@@ -161,6 +161,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
             preds.extend(_predict(model, fold_eps, bar))
             test_eps.extend(fold_eps)
     metrics = impl.score(test_eps, preds, seed)
+    extras = impl.extras(test_eps, preds) if hasattr(impl, "extras") else {}
 
     lat = None  # latency and complexity are those of the last fold's model
     step = model.latency_step(test_eps[0])
@@ -179,7 +180,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     record = RunRecord(
         schema_version=SCHEMA_VERSION, key=plan.key, metrics=tuple(metrics), latency=lat, complexity=complexity,
         provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
-        synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds),
+        synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds), extras=extras,
     )
     path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)
@@ -209,6 +210,7 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
     if [p.episode_id for p in preds] != [e.id for e in episodes]:
         raise ConfigError(f"{record_path}: stored predictions are for other episodes than the task prepares")
     metrics = plan.impl.score(episodes, preds, int(k["seed"]))
+    extras = plan.impl.extras(episodes, preds) if hasattr(plan.impl, "extras") else dict(old.extras)
     key = {**k, "protocol_hash": plan.key["protocol_hash"]}
     if not any(m1 != m2 for m1, m2 in zip(metrics, old.metrics)) and key == dict(k):
         return CellResult(old, record_path, skipped=True)  # nothing changed
@@ -216,7 +218,7 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
                   "inference_provenance": dict(old.provenance)}
     from dataclasses import replace
 
-    record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance)
+    record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance, extras=extras)
     with store.lock(plan.stem):
         path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)

@@ -12,7 +12,7 @@ import numpy as np
 from bench.errors import ConfigError
 from bench.types import Skeleton
 
-__all__ = ["root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "LAYOUTS",
+__all__ = ["root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "POSETRACK17", "LAYOUTS",
            "FUSION_UPPER_COCO17", "get_skeleton", "convert"]
 
 _COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
@@ -134,7 +134,28 @@ BLAZEPOSE33 = Skeleton(
     root=(23, 24),  # mid-hip
 )
 
-LAYOUTS: dict[str, Skeleton] = {s.name: s for s in (COCO17, MPII16, CAD60, KARD15, UNITY18, BLAZEPOSE33)}
+# PoseTrack 2017/2018: COCO's limbs with head_bottom / head_top in place of the eyes.
+_PT_NAMES = ("nose", "head_bottom", "head_top", "left_ear", "right_ear") + COCO17.joints[5:]
+POSETRACK17 = Skeleton(
+    name="posetrack17",
+    joints=_PT_NAMES,
+    edges=COCO17.edges,   # the category skeleton in the files is COCO's, 1-based, on these indices
+    flip_pairs=tuple((a, b) for a, b in COCO17.flip_pairs if a >= 3),
+    # mmpose's posetrack18 dataset config reuses the COCO sigmas (head_bottom / head_top take the eyes')
+    sigmas=COCO17.sigmas,
+    maps={
+        "posetrack17": tuple(range(17)),
+        # COCO-17: nose and ears coincide; the eyes have no PoseTrack counterpart
+        "coco17": (0, -1, -1, 3, 4, *range(5, 17)),
+        # MPII-16: head_bottom is MPII's upper_neck; pelvis and thorax have no counterpart
+        "mpii16": (16, 14, 12, 11, 13, 15, -1, -1, 1, 2, 10, 8, 6, 5, 7, 9),
+    },
+    root=(11, 12),
+)
+
+
+LAYOUTS: dict[str, Skeleton] = {s.name: s for s in (COCO17, MPII16, CAD60, KARD15, UNITY18, BLAZEPOSE33,
+                                                    POSETRACK17)}
 
 # The upper body a VR headset tracks, in COCO-17 indices: head, arms and hips, like the first ten
 # Unity bones (Hips .. RightHand) that IOBT supplies in the D-LSAM release.

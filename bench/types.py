@@ -209,6 +209,8 @@ class RunRecord:
     config: Mapping[str, object]              # the method's resolved config
     synthetic: bool                           # whether the dataset was synthetic
     n_episodes: int
+    extras: Mapping[str, object] = field(default_factory=dict)  # task-specific tables: confusion matrix,
+                                              # per-subject accuracy, curves (JSON-serialisable)
 
     def metric(self, name: str) -> MetricValue:
         for m in self.metrics:

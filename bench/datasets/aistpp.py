@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from bench.errors import DatasetError
 from bench.skeletons import COCO17
 from bench.types import Episode
 
-__all__ = ["AISTPP", "parse_sequence_name", "GENRES"]
+__all__ = ["AISTPP", "parse_sequence_name", "GENRES", "write"]
 
 FPS = 60.0
 GENRES = {"gBR": "Break", "gHO": "House", "gJB": "Ballet Jazz", "gJS": "Street Jazz", "gKR": "Krump",
@@ -141,3 +141,29 @@ class AISTPP(Dataset):
         protocols["crossmodal"] = single_split(
             "crossmodal", "AIST++ crossmodal_train / crossmodal_test lists, minus ignore_list", crossmodal)
         return protocols
+
+
+def write(episodes: Sequence[Episode], root: Path, *, splits: Mapping[str, Sequence[str]] | None = None) -> None:
+    """Write episodes (COCO-17 ``joints3d`` in metres, Y up, 60 fps) in the AIST++ annotation layout.
+
+    ``keypoints3d/<id>.pkl`` holds both arrays in centimetres (the same data as ``keypoints3d`` and
+    ``keypoints3d_optim``); ``splits`` maps ``train``/``val``/``test``/``ignore`` to sequence names.
+    Episode ids must be AIST++ sequence names.
+    """
+    import pickle
+
+    root = Path(root)
+    (root / "keypoints3d").mkdir(parents=True, exist_ok=True)
+    for ep in episodes:
+        parse_sequence_name(ep.id)
+        if ep.joints3d is None or ep.joints3d.shape[1:] != (17, 3):
+            raise DatasetError(f"episode {ep.id!r}: expected joints3d of shape (N, 17, 3)")
+        if abs(ep.fps - FPS) > 1e-9:
+            raise DatasetError(f"episode {ep.id!r}: AIST++ is exactly {FPS:g} fps, got {ep.fps}")
+        cm = np.asarray(ep.joints3d, dtype=np.float64) * 100.0
+        with open(root / "keypoints3d" / f"{ep.id}.pkl", "wb") as fh:
+            pickle.dump({"keypoints3d": cm, "keypoints3d_optim": cm.copy()}, fh, protocol=4)
+    (root / "splits").mkdir(exist_ok=True)
+    for name, seqs in (splits or {}).items():
+        fname = "ignore_list.txt" if name == "ignore" else f"crossmodal_{name}.txt"
+        (root / "splits" / fname).write_text("\n".join(seqs) + ("\n" if seqs else ""))

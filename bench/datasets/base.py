@@ -169,6 +169,7 @@ class Dataset:
     name: str = ""
     description: str = ""
     synthetic: bool = False
+    default_split: str | None = None   # used when the task's default split is not one of this dataset's
 
     def __init__(self, root: str | os.PathLike[str] | None = None):
         self.root = data_root(self.name, root)
@@ -203,6 +204,20 @@ class Dataset:
     def revision(self) -> str:
         self.episodes()
         return file_revision(set(self._files), self.root)
+
+    def resolve_split(self, preferred: str | None, task_default: str) -> str:
+        """``preferred`` if given, else the task's default if this dataset has it, else the dataset's own."""
+        protocols = self.split_protocols()
+        if preferred is not None:
+            return preferred
+        if task_default in protocols:
+            return task_default
+        if self.default_split is not None:
+            return self.default_split
+        if len(protocols) == 1:
+            return next(iter(protocols))
+        raise ConfigError(f"dataset {self.name!r} has no {task_default!r} split; choose one with --split "
+                          f"({', '.join(protocols)})")
 
     def folds(self, name: str) -> list[Fold]:
         """The (train, test) folds of split protocol ``name``."""

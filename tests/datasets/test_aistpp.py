@@ -78,3 +78,12 @@ def test_malicious_pickle_is_refused_and_runs_nothing(tmp_path):
     with pytest.raises(DatasetError, match="refused to load"):
         safe_pickle_load(p)
     assert not os.path.exists(marker)
+
+
+def test_write_round_trip(aistpp_episodes, tmp_path):
+    from bench.datasets.aistpp import write
+
+    write(aistpp_episodes, tmp_path / "a", splits={"test": [aistpp_episodes[0].id], "ignore": []})
+    back = AISTPP(tmp_path / "a")
+    np.testing.assert_allclose(back.episodes()[0].joints3d, aistpp_episodes[0].joints3d, rtol=0, atol=1e-12)
+    assert [e.id for e in back.split("crossmodal")[1]] == [aistpp_episodes[0].id]

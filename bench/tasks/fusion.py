@@ -1,15 +1,11 @@
-"""The five tasks: what a method reads, what is scored, which metrics (primary first) and the default split.
-
-A task implementation turns loaded episodes into the episodes a method sees (``prepare``) and scores the
-method's predictions against them (``score``). Only the task decides which metric functions to call.
-"""
+"""The fusion task (paper 001): full-body 3D now from a real-time upper-body stream and a delayed full-body one."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field, replace
-from typing import Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -19,69 +15,10 @@ from bench.errors import ConfigError, MethodError, MetricError
 from bench.metrics.bootstrap import bootstrap_mean_ci
 from bench.metrics.pose3d import per_joint_errors
 from bench.skeletons import root_relative
-from bench.types import Episode, MetricSpec, MetricValue, Prediction, Task
+from bench.tasks import TASKS
+from bench.types import Episode, MetricValue, Prediction
 
-__all__ = ["TASKS", "TaskImpl", "FusionProtocol", "FusionTask", "get_task", "task_impl"]
-
-
-def _spec(name: str, direction: str, unit: str, description: str) -> MetricSpec:
-    return MetricSpec(name, direction, unit, description)  # type: ignore[arg-type]
-
-
-TASKS: dict[str, Task] = {
-    "keypoints2d": Task(
-        "keypoints2d", "2D keypoints of every person in an image",
-        inputs=("frames", "boxes"), targets=("joints2d",), prediction=("joints2d", "scores"),
-        metrics=(_spec("oks_ap", "higher", "fraction", "COCO OKS AP@[.5:.95], maxDets 20"),
-                 _spec("pckh@0.5", "higher", "%", "PCKh at 0.5 head size")),
-        primary="oks_ap", default_split="test", runnable=False),
-    "tracking": Task(
-        "tracking", "per-frame poses with track ids, and action segments",
-        inputs=("frames",), targets=("joints2d", "track_ids"), prediction=("joints2d", "track_ids"),
-        metrics=(_spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5 (PoseTrack poseval)"),),
-        primary="mota_joint", default_split="test", runnable=False),
-    "fusion": Task(
-        "fusion", "full-body 3D now, from a real-time upper-body stream and a delayed full-body stream",
-        inputs=("streams",), targets=("joints3d",), prediction=("joints3d",),
-        metrics=tuple(
-            _spec(f"{name}@{ms}", "lower", "m", f"{what}, {ms} delay")
-            for name, what in (("mpjpe", "MPJPE, root-relative (paper 001's protocol), all joints"),
-                               ("mpjpe_abs", "MPJPE, absolute (world frame), all joints"),
-                               ("mpjpe_unseen", "MPJPE, absolute, joints the real-time stream does not see"))
-            for ms in ("100ms", "400ms")),
-        primary="mpjpe@100ms", default_split="all"),
-    "joint-angles": Task(
-        "joint-angles", "hip and knee angles from a noisy RGB-D skeleton with confidences",
-        inputs=("joints3d", "confidence"), targets=("angles",), prediction=("angles",),
-        metrics=(_spec("angle_rmse", "lower", "deg", "RMSE of hip and knee angles, mean over angles"),),
-        primary="angle_rmse", default_split="loso", runnable=False),
-    "action": Task(
-        "action", "class label of a skeleton sequence or video",
-        inputs=("joints3d", "frames"), targets=("labels",), prediction=("label",),
-        metrics=(_spec("accuracy", "higher", "fraction", "top-1 accuracy"),),
-        primary="accuracy", default_split="loso", runnable=False),
-}
-
-
-def get_task(name: str) -> Task:
-    if name not in TASKS:
-        import difflib
-        close = difflib.get_close_matches(name, list(TASKS), n=2, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-        raise ConfigError(f"unknown task {name!r}{hint} (tasks: {', '.join(TASKS)})")
-    return TASKS[name]
-
-
-class TaskImpl(Protocol):
-    spec: Task
-
-    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]: ...
-
-    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]: ...
-
-    def protocol_hash(self) -> str: ...
-
-    def inputs_hash(self) -> str: ...
+__all__ = ["FusionProtocol", "FusionTask"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,13 +140,3 @@ class FusionTask:
         except MetricError as exc:
             raise MethodError(f"episode {ep.id!r}: {exc}") from None
         return {("all", True): rr_err, ("all", False): abs_err, ("unseen", False): abs_err[:, unseen]}
-
-
-_IMPLS = {"fusion": FusionTask}
-
-
-def task_impl(name: str) -> TaskImpl:
-    spec = get_task(name)
-    if name not in _IMPLS:
-        raise ConfigError(f"task {name!r} is declared but not runnable yet (runnable: {', '.join(_IMPLS)})")
-    return _IMPLS[spec.name]()

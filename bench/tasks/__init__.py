@@ -1,0 +1,99 @@
+"""The five tasks: what a method reads, what is scored, which metrics (primary first) and the default split.
+
+A task implementation turns loaded episodes into the episodes a method sees (``prepare``) and scores the
+method's predictions against them (``score``). Only the task decides which metric functions to call.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Protocol, Sequence
+
+from bench.errors import ConfigError
+from bench.types import Episode, MetricSpec, MetricValue, Prediction, Task
+
+__all__ = ["TASKS", "TaskImpl", "FusionProtocol", "FusionTask", "get_task", "task_impl"]
+
+
+def _spec(name: str, direction: str, unit: str, description: str) -> MetricSpec:
+    return MetricSpec(name, direction, unit, description)  # type: ignore[arg-type]
+
+
+TASKS: dict[str, Task] = {
+    "keypoints2d": Task(
+        "keypoints2d", "2D keypoints of every person in an image",
+        inputs=("frames", "boxes"), targets=("joints2d",), prediction=("joints2d", "scores"),
+        metrics=(_spec("oks_ap", "higher", "fraction", "COCO OKS AP@[.5:.95], maxDets 20"),
+                 _spec("pckh@0.5", "higher", "%", "PCKh at 0.5 head size")),
+        primary="oks_ap", default_split="test", runnable=False),
+    "tracking": Task(
+        "tracking", "per-frame poses with track ids, and action segments",
+        inputs=("frames",), targets=("joints2d", "track_ids"), prediction=("joints2d", "track_ids"),
+        metrics=(_spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5 (PoseTrack poseval)"),),
+        primary="mota_joint", default_split="test", runnable=False),
+    "fusion": Task(
+        "fusion", "full-body 3D now, from a real-time upper-body stream and a delayed full-body stream",
+        inputs=("streams",), targets=("joints3d",), prediction=("joints3d",),
+        metrics=tuple(
+            _spec(f"{name}@{ms}", "lower", "m", f"{what}, {ms} delay")
+            for name, what in (("mpjpe", "MPJPE, root-relative (paper 001's protocol), all joints"),
+                               ("mpjpe_abs", "MPJPE, absolute (world frame), all joints"),
+                               ("mpjpe_unseen", "MPJPE, absolute, joints the real-time stream does not see"))
+            for ms in ("100ms", "400ms")),
+        primary="mpjpe@100ms", default_split="all"),
+    "joint-angles": Task(
+        "joint-angles", "hip and knee angles from a noisy RGB-D skeleton with confidences",
+        inputs=("joints3d", "confidence"), targets=("angles",), prediction=("angles",),
+        metrics=(_spec("angle_rmse", "lower", "deg", "RMSE of hip and knee angles, mean over angles"),),
+        primary="angle_rmse", default_split="loso", runnable=False),
+    "action": Task(
+        "action", "class label of a skeleton sequence or video",
+        inputs=("joints3d", "frames"), targets=("labels",), prediction=("label",),
+        metrics=(_spec("accuracy", "higher", "fraction", "top-1 accuracy"),
+                 _spec("mean_class_accuracy", "higher", "fraction",
+                       "mean per-class recall; a class with no test sample counts 0 (MMAction2)"),
+                 _spec("macro_f1", "higher", "fraction", "unweighted mean of per-class F1")),
+        primary="accuracy", default_split="loso"),
+}
+
+
+def get_task(name: str) -> Task:
+    if name not in TASKS:
+        import difflib
+        close = difflib.get_close_matches(name, list(TASKS), n=2, cutoff=0.5)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise ConfigError(f"unknown task {name!r}{hint} (tasks: {', '.join(TASKS)})")
+    return TASKS[name]
+
+
+class TaskImpl(Protocol):
+    spec: Task
+
+    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]: ...
+
+    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]: ...
+
+    def protocol_hash(self) -> str: ...
+
+    def inputs_hash(self) -> str: ...
+
+
+# Implementations, imported on first use: "task name" -> "module:Class".
+_IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.action:ActionTask"}
+
+
+def task_impl(name: str) -> TaskImpl:
+    spec = get_task(name)
+    if name not in _IMPLS:
+        raise ConfigError(f"task {name!r} is declared but not runnable yet (runnable: {', '.join(_IMPLS)})")
+    module, _, attr = _IMPLS[spec.name].partition(":")
+    return getattr(importlib.import_module(module), attr)()
+
+
+def __getattr__(name: str):
+    # bench.tasks.FusionTask / FusionProtocol stay importable from here
+    if name in ("FusionTask", "FusionProtocol"):
+        from bench.tasks import fusion
+
+        return getattr(fusion, name)
+    raise AttributeError(f"module 'bench.tasks' has no attribute {name!r}")
