@@ -12,7 +12,12 @@ TORCH_VERSION := 2.13.0
 FORCE ?=
 FORCE_FLAG := $(if $(FORCE),--force,)
 
-.PHONY: demo test bench regress leaderboard clean venv
+# LeRobot 0.4.4 imports torchvision, which only works here as the torch 2.14.1 + torchvision 0.29.1 pair
+# (a 5.9 GB CUDA build that runs on the CPU): it gets its own environment, .venv-lerobot.
+LR_VENV := .venv-lerobot
+LR_STAMP := $(LR_VENV)/.installed
+
+.PHONY: demo test bench regress leaderboard clean venv lerobot lerobot-test
 
 venv: $(STAMP)
 
@@ -24,6 +29,20 @@ $(STAMP): pyproject.toml
 	# trackeval declares opencv-python (clashes with headless) and a newer numpy pin: take it without deps.
 	$(PY) -m pip install -q tabulate && $(PY) -m pip install -q --no-deps trackeval==1.3.0
 	touch $(STAMP)
+
+lerobot: $(LR_STAMP)
+
+$(LR_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(LR_VENV)
+	$(LR_VENV)/bin/python -m pip install -q torch==2.14.1 torchvision==0.29.1
+	$(LR_VENV)/bin/python -m pip install -q --no-deps lerobot==0.4.4
+	$(LR_VENV)/bin/python -m pip install -q 'datasets>=4,<5' 'huggingface-hub>=0.34.2,<0.36' 'av>=15,<16' \
+		'accelerate>=1.10,<2' 'packaging<26' pyarrow pillow pytest
+	$(LR_VENV)/bin/python -m pip install -q -e .
+	touch $(LR_STAMP)
+
+lerobot-test: $(LR_STAMP)
+	HF_HUB_OFFLINE=1 $(LR_VENV)/bin/python -m pytest tests/io/test_lerobot.py -p no:cacheprovider
 
 demo: $(STAMP)
 	$(BENCH) suite default $(FORCE_FLAG)
@@ -43,4 +62,4 @@ leaderboard: $(STAMP)
 	$(BENCH) leaderboard
 
 clean:
-	rm -rf $(VENV) .pytest_cache .benchmarks build *.egg-info
+	rm -rf $(VENV) $(LR_VENV) .pytest_cache .benchmarks build *.egg-info

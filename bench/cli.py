@@ -8,6 +8,8 @@
     bench rescore [RECORD ...] [--store DIR]
     bench compare A B                  (two records or two stores)
     bench latency-check BENCH.json [--ratio 3] [--update]
+    bench export mcap --run RECORD [--out FILE]
+    bench export lerobot (DATASET | --run RECORD) --out DIR
     bench leaderboard [--store DIR] [--out DIR] [--print]
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
@@ -238,6 +240,61 @@ def _cmd_latency_check(args) -> int:
     return 0
 
 
+def _load_record(store, run: str):
+    from bench.errors import StoreError
+    from bench.results import record_from_json
+
+    path = Path(run)
+    if not path.is_file():
+        path = store.records_dir / (run if run.endswith(".json") else f"{run}.json")
+    if not path.is_file():
+        raise StoreError(f"no run record {run!r} (give a record file or a cell name from {store.records_dir})")
+    return path, record_from_json(path.read_text(), path)
+
+
+def _cmd_export(args) -> int:
+    from bench.results import Store
+    from bench.runner import prepared_episodes
+
+    store = Store(args.store)
+    console = _console()
+    if args.format == "mcap":
+        from bench.io.mcap_io import export_run_mcap
+
+        if not args.run:
+            raise ConfigError("bench export mcap needs --run RECORD (a stored run to write beside its ground truth)")
+        path, record = _load_record(store, args.run)
+        out = Path(args.out or f"{path.stem}.mcap")
+        written = export_run_mcap(store, path, out, episodes=prepared_episodes(record, data_root=args.data_root))
+        console.print(f"wrote {_rel(Path(written))} (open it in Foxglove)")
+        return 0
+    from bench.io.lerobot_io import export_lerobot
+
+    preds = None
+    if args.run:
+        path, record = _load_record(store, args.run)
+        episodes = prepared_episodes(record, data_root=args.data_root)
+        preds = store.load_predictions(record)
+        name = f"{record.key['dataset']}-{record.key['method']}"
+    else:
+        if not args.dataset:
+            raise ConfigError("bench export lerobot needs a DATASET or --run RECORD")
+        from bench.registries import datasets
+
+        ds = datasets.get(args.dataset)(root=args.data_root)
+        episodes = [ep for _, test in ds.folds(args.split) for ep in test] if args.split else ds.episodes()
+        name = args.dataset
+    if not args.out:
+        raise ConfigError("bench export lerobot needs --out DIR (a folder that does not exist yet)")
+    fps = {round(ep.fps) for ep in episodes}
+    if len(fps) != 1:
+        raise ConfigError(f"LeRobot needs one frame rate; the episodes have {sorted(fps)}")
+    root = export_lerobot(episodes, Path(args.out), args.repo_id or f"hri-bench/{name}", fps=fps.pop(),
+                          predictions=preds)
+    console.print(f"wrote a LeRobotDataset with {len(episodes)} episodes to {_rel(Path(root))}")
+    return 0
+
+
 def _cmd_leaderboard(args) -> int:
     from bench.leaderboard import build, tables
     from bench.results import Store
@@ -383,6 +440,17 @@ def _parser() -> argparse.ArgumentParser:
     lc.add_argument("--ratio", type=float, default=3.0, help="fail beyond this slowdown (default 3)")
     lc.add_argument("--update", action="store_true", help="store this run as the baseline for this machine")
     lc.set_defaults(fn=_cmd_latency_check)
+
+    ex = sub.add_parser("export", help="write a run or a dataset as MCAP (Foxglove) or a LeRobotDataset")
+    ex.add_argument("format", choices=["mcap", "lerobot"])
+    ex.add_argument("dataset", nargs="?", default=None, help="(lerobot) a dataset to export without a run")
+    ex.add_argument("--run", default=None, help="a stored run: record file or cell name")
+    ex.add_argument("--out", default=None, help="output file (mcap) or new folder (lerobot)")
+    ex.add_argument("--split", default=None, help="(lerobot, with DATASET) only this split's test episodes")
+    ex.add_argument("--repo-id", default=None, help="(lerobot) dataset repo id (default hri-bench/NAME)")
+    ex.add_argument("--store", default=None)
+    ex.add_argument("--data-root", default=None)
+    ex.set_defaults(fn=_cmd_export)
 
     lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
     lb.add_argument("--store", default=None)

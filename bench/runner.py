@@ -22,7 +22,7 @@ from bench.results import SCHEMA_VERSION, Store, cell_stem
 from bench.tasks import get_task, task_impl
 from bench.types import Episode, Prediction, RunRecord
 
-__all__ = ["Cell", "CellResult", "LatencyProtocol", "run_cell", "rescore", "resolve_task"]
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -184,6 +184,17 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     )
     path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)
+
+
+def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
+    """The episodes a stored run predicted, rebuilt from its dataset and task (no method code runs)."""
+    k = record.key
+    plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
+                 k.get("limit"), data_root)  # type: ignore[arg-type]
+    if plan.key["dataset_revision"] != k["dataset_revision"]:
+        raise ConfigError(f"dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run was "
+                          f"made on {k['dataset_revision']}")
+    return [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
 
 
 def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:

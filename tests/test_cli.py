@@ -71,3 +71,23 @@ def test_bench_score_coco_keypoints_on_the_real_sample(tmp_path):
     (tmp_path / "bad.json").write_text('[{"image_id": 785, "keypoints": [1, 2]}]')
     bad = _bench("score", "coco-keypoints", str(gt_path), str(tmp_path / "bad.json"))
     assert bad.returncode == 2 and "missing key 'category_id'" in bad.stderr
+
+
+def test_bench_export_mcap_writes_predictions_beside_ground_truth(tmp_path):
+    import numpy as np
+
+    from bench.io.mcap_io import read_mcap
+    from bench.results import Store
+
+    store = tmp_path / "s"
+    assert _bench("run", "hold-last", "aistpp", "--store", str(store)).returncode == 0
+    out = _bench("export", "mcap", "--run", "fusion__aistpp__all__hold-last__seed0", "--store", str(store),
+                 "--out", str(tmp_path / "run.mcap"))
+    assert out.returncode == 0, out.stderr
+    rec = read_mcap(tmp_path / "run.mcap")
+    stored = Store(store).load_predictions(Store(store).get("fusion__aistpp__all__hold-last__seed0"))
+    assert rec.method.startswith("hold-last") and [p.episode_id for p in rec.predictions] == [p.episode_id for p in stored]
+    np.testing.assert_allclose(rec.predictions[0].joints3d, stored[0].joints3d, atol=1e-6, equal_nan=True)
+    assert rec.episodes[0].joints3d.shape == (360, 17, 3)
+    missing = _bench("export", "mcap", "--run", "nope", "--store", str(store))
+    assert missing.returncode == 2 and "no run record" in missing.stderr
