@@ -13,6 +13,7 @@
     bench leaderboard [--store DIR] [--out DIR] [--print]
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
+    bench data synth NAME --out DIR [--subjects N --reps N --seed N]
     bench score coco-keypoints GT.json RESULTS.json [--json]
 
 User errors print one line (``error: ...``) and exit 2. Heavy modules are imported inside the commands, so
@@ -367,6 +368,15 @@ def _cmd_data(args) -> int:
     return 0
 
 
+def _cmd_synth(args) -> int:
+    from bench.datasets.synthetic.synth import synth
+
+    out = synth(args.name, Path(args.out), subjects=args.subjects, reps=args.reps, seed=args.seed)
+    _console().print(f"wrote simulated {args.name} to {_rel(out)}; read it with "
+                     f"`bench data info {args.name} --root {_rel(out)}`")
+    return 0
+
+
 def _cmd_score(args) -> int:
     try:
         from bench.score import SCORERS, format_text
@@ -470,6 +480,13 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("name")
     info.add_argument("--root", default=None)
     info.set_defaults(fn=_cmd_data)
+    syn = dsub.add_parser("synth", help="write a simulated dataset in its real on-disk format")
+    syn.add_argument("name", help="kard, cad60, gestures, dance, dlsam or aistpp")
+    syn.add_argument("--out", required=True, help="a new folder")
+    syn.add_argument("--subjects", type=int, default=4)
+    syn.add_argument("--reps", type=int, default=2)
+    syn.add_argument("--seed", type=int, default=0)
+    syn.set_defaults(fn=_cmd_synth)
 
     sc = sub.add_parser("score", help="score standard files, e.g. COCO keypoint GT and results JSON")
     sc.add_argument("metric", help="coco-keypoints")

@@ -23,6 +23,16 @@ datasets: Registry = Registry("dataset", {
               "D-LSAM release: Quest 3 upper body + smartphone full body + multi-camera truth (Unity-18, 60 Hz)"),
     "mcap": ("bench.datasets.mcap_skeleton:MCAPSkeleton",
              "a folder of MCAP recordings of skeleton topics (ground truth, streams, predictions)"),
+    # simulated copies in each dataset's real format, generated on first use (bench.datasets.synthetic)
+    "kard-sim": ("bench.datasets.synthetic.registered:KARDSim", "simulated KARD files (10 subjects x 3, Kinect noise)"),
+    "cad60-sim": ("bench.datasets.synthetic.registered:CAD60Sim", "simulated CAD-60 files (4 persons x 2, Kinect noise)"),
+    "gestures-sim": ("bench.datasets.synthetic.registered:GesturesSim",
+                     "simulated elderly gestures: rendered video, mocap joints and angles (6 subjects x 2)"),
+    "dance-sim": ("bench.datasets.synthetic.registered:DanceSim",
+                  "simulated dance videos, slow and fast, exact 2D keypoints (4 dancers)"),
+    "dlsam-sim": ("bench.datasets.synthetic.registered:DLSAMSim",
+                  "simulated D-LSAM release: truth, headset upper body, phone full body (daily/dance/sport)"),
+    "aistpp-sim": ("bench.datasets.synthetic.registered:AISTPPSim", "simulated AIST++-format dance motion, 60 fps"),
 })
 
 baselines: Registry = Registry("method", {

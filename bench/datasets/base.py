@@ -173,6 +173,8 @@ class Dataset:
 
     def __init__(self, root: str | os.PathLike[str] | None = None):
         self.root = data_root(self.name, root)
+        # a folder written by the simulator says so, whichever adapter reads it
+        self.synthetic = type(self).synthetic or (self.root / "SYNTHETIC.json").is_file()
         self._episodes: list[Episode] | None = None
         self._files: list[Path] = []
 
@@ -197,8 +199,33 @@ class Dataset:
             if not eps:
                 raise DatasetError(f"no {self.name} episodes found; expected the layout in datasets/{self.name}/README.md",
                                    path=self.root)
-            self._episodes = eps
+            self._episodes = self._attach_truth(eps)
         return self._episodes
+
+    def _attach_truth(self, eps: list[Episode]) -> list[Episode]:
+        """Simulated datasets ship the clean truth beside the native files (``truth/<episode id>.npz``, see
+        bench.datasets.synthetic.synth); attach it as ``meta["joints3d_true"]`` and ``angles``."""
+        folder = self.root / "truth"
+        if not folder.is_dir():
+            return eps
+        from dataclasses import replace
+
+        out = []
+        for ep in eps:
+            path = folder / f"{ep.id}.npz"
+            if not path.is_file():
+                out.append(ep)
+                continue
+            try:
+                with np.load(self._read(path), allow_pickle=False) as z:
+                    joints, angles = np.asarray(z["joints3d"]), np.asarray(z["angles"])
+            except (OSError, KeyError, ValueError) as exc:
+                raise DatasetError(f"expected an npz with joints3d and angles ({exc})", path=path) from None
+            if ep.joints3d is not None and joints.shape != ep.joints3d.shape:
+                raise DatasetError(f"truth joints3d {joints.shape} do not match the episode's {ep.joints3d.shape}",
+                                   path=path)
+            out.append(replace(ep, angles=angles, meta={**ep.meta, "joints3d_true": joints}))
+        return out
 
     @property
     def revision(self) -> str:

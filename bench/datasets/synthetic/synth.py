@@ -1,0 +1,239 @@
+"""``bench data synth NAME --out DIR``: write a simulated dataset in that dataset's own on-disk format.
+
+The real adapter is what reads it back, so every benchmark runs offline on data in the published layout:
+
+| name     | format written                                   | what the files hold                                  |
+|----------|--------------------------------------------------|------------------------------------------------------|
+| kard     | KARD ``aAA_sSS_eNN_realworld.txt`` / ``_screen``  | Kinect-model joints in the sensor frame, mm          |
+| cad60    | CAD-60 ``dataN/<id>.txt`` + ``activityLabel.txt`` | Kinect-model joints in the sensor frame, mm          |
+| gestures | labels.csv + mocap/*.npz + videos/*.mp4          | clean mocap joints and angles, rendered RGB video    |
+| dance    | COCO-keypoint JSON + videos/*.mp4                | exact 2D keypoints of the rendered dancers           |
+| dlsam    | ``motion_<category>(<k>).pkl``                    | truth, headset upper body, delayed phone full body   |
+| aistpp   | ``keypoints3d/<seq>.pkl`` in cm                   | clean dance motion (COCO-17, 60 fps)                 |
+
+Kinect formats carry sensor noise, as the real files do; the clean truth the simulator knows (joints in the
+same frame and the hip/knee angles) goes to a sidecar ``truth/<episode id>.npz`` that adapters attach to
+``Episode.meta["joints3d_true"]`` and ``Episode.angles`` (real datasets have no such folder).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from bench.errors import ConfigError
+from bench.types import Episode
+
+__all__ = ["SYNTH", "synth", "cached_synth", "world_to_sensor", "SIM_DATASETS"]
+
+SYNTH_VERSION = 1   # bump when what a synthetic dataset holds changes: it is part of the cache key
+
+
+def world_to_sensor(points: np.ndarray, camera: Mapping[str, object]) -> np.ndarray:
+    """World points (metres, Y up) into the OpenNI sensor frame (metres, X right, Y up, Z away from the sensor)."""
+    R = np.asarray(camera["R"], dtype=float)
+    t = np.asarray(camera["t"], dtype=float)
+    cam = points @ R.T + t              # OpenCV camera frame: y down
+    return cam * np.array([1.0, -1.0, 1.0])
+
+
+def _hold_dropouts(x: np.ndarray) -> np.ndarray:
+    """Kinect files hold a value for every joint: a dropped joint keeps its last position (NITE's behaviour);
+    a joint dropped from the first frame takes its first seen one. The confidence still says it was lost."""
+    x = x.copy()
+    t, j = x.shape[:2]
+    for k in range(j):
+        ok = np.isfinite(x[:, k]).all(axis=1)
+        if not ok.any():
+            x[:, k] = 0.0
+            continue
+        idx = np.where(ok, np.arange(t), -1)
+        idx = np.maximum.accumulate(idx)
+        idx[idx < 0] = np.argmax(ok)
+        x[:, k] = x[idx, k]
+    return x
+
+
+def _in_sensor_frame(ep: Episode) -> Episode:
+    cam = ep.meta["camera"]
+    meta = dict(ep.meta)
+    if "joints3d_true" in meta:
+        meta["joints3d_true"] = world_to_sensor(np.asarray(meta["joints3d_true"]), cam)
+    return replace(ep, joints3d=_hold_dropouts(world_to_sensor(ep.joints3d, cam)), meta=meta)
+
+
+def _write_truth(root: Path, episodes: Sequence[Episode]) -> None:
+    (root / "truth").mkdir(parents=True, exist_ok=True)
+    for ep in episodes:
+        true = np.asarray(ep.meta.get("joints3d_true", ep.joints3d), dtype=np.float64)
+        np.savez_compressed(root / "truth" / f"{ep.id}.npz", joints3d=true,
+                            angles=np.asarray(ep.angles, dtype=np.float64))
+
+
+def _kard(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import kard
+    from bench.datasets.synthetic.simulate import simulate_episodes
+
+    eps = [_in_sensor_frame(e) for e in simulate_episodes("kard", subjects=subjects, reps=reps, seed=seed, classes=classes)]
+    kard.write(eps, out)
+    _write_truth(out, eps)
+
+
+def _cad60(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import cad60
+    from bench.datasets.synthetic.simulate import simulate_episodes
+
+    eps = simulate_episodes("cad60", subjects=subjects, reps=reps, seed=seed, classes=classes)
+    eps = [replace(_in_sensor_frame(e), subject=f"Person{int(e.subject[1:])}") for e in eps]
+    cad60.write(eps, out)
+    # the writer numbers sequences itself: map its 10-digit ids back to ours for the truth sidecar
+    loaded = cad60.CAD60Dataset(out).episodes()
+    order = {(e.subject, e.labels["action"], e.labels["repetition"]): e for e in eps}
+    renamed = []
+    for got in loaded:
+        src = [e for e in eps if e.subject == got.subject and e.labels["action"] == got.labels["action"]
+               and e.joints3d.shape == got.joints3d.shape and np.allclose(e.joints3d, got.joints3d, atol=1e-3,
+                                                                           equal_nan=True)]
+        if src:
+            renamed.append(replace(src[0], id=got.id))
+    del order
+    _write_truth(out, renamed)
+
+
+def _gestures(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import gestures
+    from bench.datasets.synthetic.render import write_video
+    from bench.datasets.synthetic.simulate import render_episode, simulate_episodes
+
+    # mocap is the clean truth; the joint-angle task simulates the RGB-D skeleton from it
+    eps = [replace(e, labels={**e.labels, "action": e.labels["gesture"]})   # the adapter's label key
+           for e in simulate_episodes("gestures", subjects=subjects, reps=reps, seed=seed, kinect=False,
+                                             classes=classes)]
+    gestures.write(eps, out)
+    (out / "videos").mkdir(exist_ok=True)
+    for ep in eps:
+        frames, _, _ = render_episode(ep, seed=seed)
+        write_video(frames, out / "videos" / f"{ep.subject}_{ep.id}.mp4", ep.fps)
+
+
+def _dance(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import dance
+    from bench.datasets.synthetic.simulate import rendered_episode, simulate_episodes
+
+    eps = []
+    for ep in simulate_episodes("dance", subjects=subjects, reps=reps, seed=seed, classes=classes):
+        r = rendered_episode(ep, seed=seed)
+        move = ep.labels["move"].lower().replace(" ", "_").replace("-", "_")
+        frames = r.frames
+
+        def bgr(frames=frames):
+            return np.ascontiguousarray(np.asarray(frames())[..., ::-1])   # the renderer gives RGB
+
+        eps.append(replace(r, frames=bgr, meta={**r.meta, "moves": [(move, 0, r.num_frames - 1)]},
+                           labels={**r.labels, "move": move}))
+    dance.write(eps, out, media="video")
+
+
+def _dlsam(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import dlsam
+    from bench.datasets.synthetic.sensors import SmartphoneFullBody, VRUpperBody
+    from bench.datasets.synthetic.simulate import simulate_episodes
+
+    eps = simulate_episodes("dlsam", subjects=subjects, reps=reps, seed=seed, fps=60.0, classes=classes)
+    names = sorted({e.subject for e in eps})
+    test_subjects = set(names[len(names) // 2:]) if len(names) > 1 else set()
+    upper, full = VRUpperBody(joints=tuple(range(10))), SmartphoneFullBody(delay=0.0)
+    out_eps = []
+    for ep in eps:
+        streams = (upper.stream(ep, seed), full.stream(ep, seed))   # the task applies the protocol delay
+        file_index = "2" if ep.subject in test_subjects else "1"
+        out_eps.append(replace(ep, streams=streams, labels={**ep.labels, "file_index": file_index},
+                               meta={**ep.meta, "sequence_key": f"{ep.labels['category']}_{ep.subject}_{ep.id}"}))
+    dlsam.write(out_eps, out)
+
+
+_GENRES = ("gBR", "gHO", "gJB", "gJS", "gKR", "gLH", "gLO", "gMH", "gPO", "gWA")
+
+
+def _aistpp(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import aistpp
+    from bench.datasets.synthetic.simulate import simulate_episodes
+
+    eps = simulate_episodes("dance", subjects=subjects, reps=reps, seed=seed, fps=60.0, kinect=False,
+                            classes=classes)
+    named = []
+    for i, ep in enumerate(eps):
+        g = _GENRES[i % len(_GENRES)]   # synthetic: the genre code is a label slot, not a real genre
+        seq = f"{g}_sBM_cAll_d{int(ep.subject[1:]):02d}_m{g[1:]}{i % 6}_ch{i % 100:02d}"
+        named.append(replace(ep, id=seq))
+    seqs = [e.id for e in named]
+    k = max(1, len(seqs) // 5)
+    aistpp.write(named, out, splits={"train": seqs[k:], "test": seqs[:k], "ignore": []})
+
+
+SYNTH: dict[str, Callable[..., None]] = {
+    "kard": _kard, "cad60": _cad60, "gestures": _gestures, "dance": _dance, "dlsam": _dlsam, "aistpp": _aistpp,
+}
+
+
+def synth(name: str, out: Path, *, subjects: int, reps: int, seed: int,
+          classes: Sequence[str] | None = None) -> Path:
+    """Write simulated dataset ``name`` to ``out`` (which must not exist or be empty), atomically.
+
+    ``classes`` restricts the simulated classes (default: all of the dataset's).
+    """
+    if name not in SYNTH:
+        raise ConfigError(f"no simulator for {name!r}; choose one of {', '.join(SYNTH)}")
+    if subjects < 1 or reps < 1:
+        raise ConfigError(f"--subjects and --reps must be at least 1, got {subjects} and {reps}")
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise ConfigError(f"{out} exists and is not empty; choose a new folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        SYNTH[name](tmp, subjects, reps, seed, classes=None if classes is None else tuple(classes))
+        (tmp / "SYNTHETIC.json").write_text(json.dumps(
+            {"dataset": name, "subjects": subjects, "reps": reps, "seed": seed, "synth_version": SYNTH_VERSION,
+             "note": "simulated by bench.datasets.synthetic; not real data"}, indent=2, sort_keys=True) + "\n")
+        if out.exists():
+            out.rmdir()
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+# The registered synthetic datasets: adapter of the real format, simulated at a size like the real set's.
+SIM_DATASETS: dict[str, tuple[str, dict[str, int]]] = {
+    "kard-sim": ("kard", {"subjects": 10, "reps": 3, "seed": 0}),
+    "cad60-sim": ("cad60", {"subjects": 4, "reps": 2, "seed": 0}),
+    "gestures-sim": ("gestures", {"subjects": 6, "reps": 2, "seed": 0}),
+    "dance-sim": ("dance", {"subjects": 4, "reps": 1, "seed": 0}),
+    "dlsam-sim": ("dlsam", {"subjects": 4, "reps": 1, "seed": 0}),
+    "aistpp-sim": ("aistpp", {"subjects": 6, "reps": 2, "seed": 0}),
+}
+
+
+def cached_synth(sim_name: str) -> Path:
+    """The folder of registered synthetic dataset ``sim_name``, generated on first use under the cache."""
+    source, params = SIM_DATASETS[sim_name]
+    key = hashlib.sha256(json.dumps([sim_name, source, params, SYNTH_VERSION], sort_keys=True).encode()).hexdigest()
+    base = Path(os.environ.get("BENCH_CACHE", Path.home() / ".cache" / "hri-bench")) / "synth"
+    out = base / f"{sim_name}-{key[:10]}"
+    if not (out / "SYNTHETIC.json").is_file():
+        try:
+            synth(source, out, **params)
+        except ConfigError:
+            if not (out / "SYNTHETIC.json").is_file():   # another process may have finished it meanwhile
+                raise
+    return out
