@@ -19,7 +19,7 @@ def test_adapter_contract(name):
     module = importlib.import_module(cls.__module__)
     assert callable(getattr(module, "write", None)), f"{cls.__module__} needs a write(episodes, root) for the simulator"
     assert module.__doc__ and len(module.__doc__) > 200, "the module docstring documents the on-disk layout"
-    card = REPO / "datasets" / name / "README.md"
+    card = REPO / "datasets" / ("synthetic" if name.endswith("-sim") else name) / "README.md"
     assert card.is_file(), f"dataset card datasets/{name}/README.md is missing"
     text = card.read_text().lower()
     for section in ("licence", "layout", "--data-root"):
@@ -30,7 +30,9 @@ def test_adapter_contract(name):
 def test_adapter_loads_its_shipped_sample_or_says_where_to_get_data(name, tmp_path, monkeypatch):
     cls = datasets.get(name)
     monkeypatch.delenv("BENCH_DATA", raising=False)
-    if (SAMPLES / name).is_dir():
+    if name.endswith("-sim"):
+        assert cls.synthetic  # generated on first use; tests/datasets/test_synth.py covers the formats
+    elif (SAMPLES / name).is_dir():
         ds = cls()
         info = ds.info()
         assert info.episodes > 0 and len(info.revision) == 12 and info.splits
