@@ -16,7 +16,8 @@ NAMES = sorted(datasets)
 def test_adapter_contract(name):
     cls = datasets.get(name)
     assert issubclass(cls, Dataset) and cls.name == name and cls.description
-    module = importlib.import_module(cls.__module__)
+    real = cls.__mro__[1] if name.endswith("-sim") else cls      # a simulated set uses the real adapter
+    module = importlib.import_module(real.__module__)
     assert callable(getattr(module, "write", None)), f"{cls.__module__} needs a write(episodes, root) for the simulator"
     assert module.__doc__ and len(module.__doc__) > 200, "the module docstring documents the on-disk layout"
     card = REPO / "datasets" / ("synthetic" if name.endswith("-sim") else name) / "README.md"
