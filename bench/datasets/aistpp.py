@@ -19,7 +19,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from bench.datasets.base import Dataset, SplitProtocol, safe_pickle_load, single_split
+from bench.datasets.base import Dataset, SplitProtocol, read_text, safe_pickle_load, single_split
 from bench.errors import DatasetError
 from bench.skeletons import COCO17
 from bench.types import Episode
@@ -46,7 +46,7 @@ def parse_sequence_name(name: str) -> dict[str, str]:
 
 def _read_list(path: Path) -> list[str]:
     names = []
-    for lineno, raw in enumerate(path.read_text().splitlines(), start=1):
+    for lineno, raw in enumerate(read_text(path).splitlines(), start=1):
         line = raw.strip()  # the official ignore list has a trailing space on one line
         if not line:
             continue
@@ -84,7 +84,7 @@ class AISTPP(Dataset):
         if not p.is_file():
             return {}
         mapping = {}
-        for lineno, raw in enumerate(self._read(p).read_text().splitlines(), start=1):
+        for lineno, raw in enumerate(read_text(self._read(p)).splitlines(), start=1):
             parts = raw.split()
             if not parts:
                 continue

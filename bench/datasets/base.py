@@ -15,7 +15,7 @@ import numpy as np
 from bench.errors import ConfigError, DatasetError
 from bench.types import Episode
 
-__all__ = ["Dataset", "DatasetInfo", "Fold", "SplitProtocol", "single_split", "leave_one_group_out",
+__all__ = ["read_text", "Dataset", "DatasetInfo", "Fold", "SplitProtocol", "single_split", "leave_one_group_out",
            "leave_one_subject_out", "random_fraction_split", "data_root", "file_revision", "safe_pickle_load",
            "resample_episode", "REPO_ROOT"]
 
@@ -45,6 +45,19 @@ def file_revision(paths: Iterable[Path], base: Path) -> str:
         h.update(b"\0")
         h.update(p.read_bytes())
     return h.hexdigest()[:12]
+
+
+def read_text(path: Path) -> str:
+    """A dataset's text file as str; unreadable or non-UTF-8 files raise DatasetError naming file and line."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise DatasetError(f"cannot read file: {exc.strerror}", path=path) from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DatasetError(f"expected UTF-8 text, found byte 0x{raw[exc.start]:02x}", path=path, line=line) from None
 
 
 class _RestrictedUnpickler(pickle.Unpickler):
@@ -78,9 +91,9 @@ def safe_pickle_load(path: Path) -> object:
             raise DatasetError(f"expected a data pickle of numpy arrays and plain containers: {exc}",
                                path=path) from None
         raise DatasetError(f"expected a readable pickle, it is truncated or corrupt ({exc})", path=path) from None
-    except (EOFError, ValueError, TypeError, IndexError, AttributeError, ImportError) as exc:
-        raise DatasetError(f"expected a readable pickle, it is truncated or corrupt ({type(exc).__name__}: {exc})",
-                           path=path) from None
+    except (Exception, MemoryError, RecursionError) as exc:  # only allowed types load: any failure is corruption
+        raise DatasetError(f"expected a readable pickle, it is truncated or corrupt ({type(exc).__name__}: "
+                           f"{str(exc)[:200]})", path=path) from None
 
 
 Fold = tuple[list[Episode], list[Episode]]   # (train, test)

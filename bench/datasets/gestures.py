@@ -24,6 +24,7 @@ video segment (OpenCV) when the video exists.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import zipfile
 from pathlib import Path
@@ -74,8 +75,16 @@ def _read_labels(path: Path, gestures: Sequence[str]) -> list[tuple[int, dict[st
     """labels.csv → ``[(line, row, start, end)]``; every check names the line."""
     if not path.is_file():
         raise DatasetError(f"missing labels.csv: expected a CSV with header {','.join(COLUMNS)}", path=path)
-    with path.open(newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise DatasetError(f"expected UTF-8 text, found byte 0x{raw[exc.start]:02x}", path=path, line=line) from None
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise DatasetError(f"expected CSV rows: {exc}", path=path) from None
     if not rows:
         raise DatasetError(f"expected a header line {','.join(COLUMNS)}, found an empty file", path=path, line=1)
     header = [h.strip() for h in rows[0]]

@@ -78,11 +78,23 @@ def _write_truth(root: Path, episodes: Sequence[Episode]) -> None:
                             angles=np.asarray(ep.angles, dtype=np.float64))
 
 
+def _screen(ep: Episode) -> Episode:
+    """KARD's ``_screen.txt``: the sensor-frame joints projected to the 640x480 depth image (u, v, depth)."""
+    cam = ep.meta["camera"]
+    K = np.asarray(cam["K"], dtype=float) * np.array([[2.0], [2.0], [1.0]])   # the 320x240 sim camera at 640x480
+    xyz = ep.joints3d * np.array([1.0, -1.0, 1.0])                            # OpenNI (y up) -> OpenCV (y down)
+    uv = (xyz[..., :2] / xyz[..., 2:3]) * np.diag(K)[:2] + K[:2, 2]
+    inside = (uv[..., 0] >= 0) & (uv[..., 0] < 640) & (uv[..., 1] >= 0) & (uv[..., 1] < 480) & (xyz[..., 2] > 0)
+    joints2d = np.concatenate([uv, np.where(inside, 2.0, 1.0)[..., None]], axis=-1)[:, None]   # (T, 1, 15, 3)
+    return replace(ep, joints2d=joints2d, meta={**ep.meta, "screen_depth": xyz[..., 2]})
+
+
 def _kard(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
     from bench.datasets import kard
     from bench.datasets.synthetic.simulate import simulate_episodes
 
-    eps = [_in_sensor_frame(e) for e in simulate_episodes("kard", subjects=subjects, reps=reps, seed=seed, classes=classes)]
+    eps = [_screen(_in_sensor_frame(e))
+           for e in simulate_episodes("kard", subjects=subjects, reps=reps, seed=seed, classes=classes)]
     kard.write(eps, out)
     _write_truth(out, eps)
 

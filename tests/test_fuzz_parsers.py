@@ -1,0 +1,150 @@
+"""Hostile files for every text, JSON and pickle reader: each mutation loads or raises a BenchError.
+
+Mutations of valid files (truncation, a byte replaced, a line deleted or duplicated, a number replaced by a
+token, random bytes inserted) go through the real adapters. Anything but a clean load or a BenchError with a
+message (a raw ValueError, IndexError, KeyError, UnpicklingError, ...) fails the test.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bench.errors import BenchError
+from bench.registries import datasets
+from tests.conftest import SAMPLES
+
+FUZZ = settings(max_examples=40, deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+TOKENS = [b"nan", b"inf", b"-", b"", b"1e999", b"abc", b",", b"\n", b"END", b"{", b"]", b"null", b'"x"', b"\x00",
+          b"\xff\xfe", b"999999999999999999999"]
+
+
+@st.composite
+def mutations(draw):
+    kind = draw(st.sampled_from(["truncate", "replace", "delete_line", "duplicate_line", "token", "insert"]))
+    return kind, draw(st.floats(0, 1)), draw(st.sampled_from(TOKENS)), draw(st.binary(min_size=1, max_size=8))
+
+
+def mutate(data: bytes, m) -> bytes:
+    kind, where, token, junk = m
+    i = int(where * max(len(data) - 1, 0))
+    lines = data.split(b"\n")
+    k = int(where * max(len(lines) - 1, 0))
+    if kind == "truncate":
+        return data[:i]
+    if kind == "replace":
+        return data[:i] + junk[:1] + data[i + 1:]
+    if kind == "delete_line":
+        return b"\n".join(lines[:k] + lines[k + 1:])
+    if kind == "duplicate_line":
+        return b"\n".join(lines[:k + 1] + lines[k:])
+    if kind == "token":  # replace the number-like run around i with a token
+        j = i
+        while j < len(data) and data[j:j + 1] not in b" ,\n\t[]{}:":
+            j += 1
+        return data[:i] + token + data[j:]
+    return data[:i] + junk + data[i:]
+
+
+def _check(adapter: str, root: Path, target: Path, original: bytes, m) -> None:
+    target.write_bytes(mutate(original, m))
+    try:
+        ds = datasets.get(adapter)(root)
+        for ep in ds.episodes():
+            assert ep.id
+        ds.revision
+    except BenchError as exc:
+        assert str(exc).strip()
+    finally:
+        target.write_bytes(original)
+
+
+@pytest.fixture(scope="module")
+def synth_root(tmp_path_factory):
+    from bench.datasets.synthetic.synth import synth
+
+    base = tmp_path_factory.mktemp("fuzz")
+    roots = {
+        "kard": synth("kard", base / "kard", subjects=1, reps=1, seed=0, classes=("Bend", "Drink")),
+        "cad60": synth("cad60", base / "cad60", subjects=1, reps=1, seed=0, classes=("brushing teeth",)),
+        "dlsam": synth("dlsam", base / "dlsam", subjects=1, reps=1, seed=0, classes=("walking",)),
+        "aistpp": synth("aistpp", base / "aistpp", subjects=1, reps=1, seed=0, classes=("jump",)),
+    }
+    gest = base / "gestures"
+    synth("gestures", gest, subjects=1, reps=1, seed=0, classes=("Help", "Park"))
+    shutil.rmtree(gest / "videos")          # the mocap and label files are what is fuzzed; no decoding needed
+    roots["gestures"] = gest
+    for name in ("coco", "mpii", "posetrack18"):
+        shutil.copytree(SAMPLES / name, base / name)
+        roots[name] = base / name
+    return roots
+
+
+CASES = [
+    ("kard", lambda r: sorted(r.glob("*_realworld.txt"))[0]),
+    ("kard", lambda r: sorted(r.glob("*_screen.txt"))[0]),
+    ("cad60", lambda r: sorted((r / "data1").glob("*.txt"))[-1]),            # a skeleton file
+    ("cad60", lambda r: r / "data1" / "activityLabel.txt"),
+    ("gestures", lambda r: r / "labels.csv"),
+    ("gestures", lambda r: r / "meta.json"),
+    ("coco", lambda r: r / "test_coco.json"),
+    ("mpii", lambda r: r / "test_mpii.json"),
+    ("posetrack18", lambda r: sorted((r / "annotations" / "val").glob("*.json"))[0]),
+    ("dlsam", lambda r: sorted(r.glob("*.pkl"))[0]),
+    ("aistpp", lambda r: sorted((r / "keypoints3d").glob("*.pkl"))[0]),
+    ("aistpp", lambda r: r / "splits" / "crossmodal_train.txt"),
+]
+
+
+@pytest.mark.parametrize("adapter, pick", CASES, ids=[f"{a}-{i}" for i, (a, _) in enumerate(CASES)])
+def test_mutated_files_load_or_raise_a_bench_error(synth_root, adapter, pick):
+    root = synth_root[adapter]
+    target = pick(root)
+    original = target.read_bytes()
+
+    @FUZZ
+    @given(mutations())
+    def run(m):
+        _check(adapter, root, target, original, m)
+
+    run()
+
+
+@FUZZ
+@given(mutations())
+def test_mutated_coco_results_score_or_raise(tmp_path_factory, m):
+    import json
+
+    from bench.score import score_coco_keypoints
+
+    base = tmp_path_factory.mktemp("res")
+    gt = SAMPLES / "coco" / "test_coco.json"
+    anns = json.loads(gt.read_text())["annotations"]
+    res = json.dumps([{"image_id": a["image_id"], "category_id": 1, "keypoints": a["keypoints"], "score": 0.9}
+                      for a in anns]).encode()
+    (base / "res.json").write_bytes(mutate(res, m))
+    try:
+        stats = score_coco_keypoints(gt, base / "res.json")
+        assert all(-1.0 <= v <= 1.0 for v in stats.values())
+    except BenchError as exc:
+        assert str(exc).strip()
+
+
+@FUZZ
+@given(mutations())
+def test_mutated_run_records_raise_a_store_error(tmp_path_factory, m):
+    from bench.results import Store, record_from_json
+    from bench.runner import run_cell
+
+    base = tmp_path_factory.mktemp("rec")
+    res = run_cell("hold-last", "aistpp", store=Store(base), progress=False) if not (base / "records").exists() else None
+    path = res.path if res else next((base / "records").glob("*.json"))
+    try:
+        record_from_json(mutate(path.read_bytes(), m).decode("utf-8", "replace"), path)
+    except BenchError as exc:
+        assert str(exc).strip()
