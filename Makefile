@@ -28,6 +28,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[dev]'
 	# trackeval declares opencv-python (clashes with headless) and a newer numpy pin: take it without deps.
 	$(PY) -m pip install -q tabulate && $(PY) -m pip install -q --no-deps trackeval==1.3.0
+	# mediapipe declares opencv-contrib-python, which would overwrite opencv-python-headless's cv2/: keep one OpenCV
+	$(PY) -m pip install -q --no-deps mediapipe==1.2.3 && $(PY) -m pip install -q 'absl-py~=2.3' certifi 'flatbuffers~=25.9'
 	touch $(STAMP)
 
 lerobot: $(LR_STAMP)
