@@ -186,15 +186,20 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     return CellResult(record, path, skipped=False)
 
 
-def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
-    """The episodes a stored run predicted, rebuilt from its dataset and task (no method code runs)."""
+def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
+    """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
     k = record.key
     plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
                  k.get("limit"), data_root)  # type: ignore[arg-type]
     if plan.key["dataset_revision"] != k["dataset_revision"]:
-        raise ConfigError(f"dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run was "
-                          f"made on {k['dataset_revision']}")
-    return [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
+        raise ConfigError(f"{where}dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run "
+                          f"was made on {k['dataset_revision']}; re-run the cell instead")
+    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
+
+
+def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
+    """The episodes a stored run predicted, rebuilt from its dataset and task (no method code runs)."""
+    return _replan(record, data_root, "")[1]
 
 
 def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:
@@ -208,22 +213,17 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
     if old is None:
         raise ConfigError(f"no record {record_path} in store {store.root}")
     k = old.key
-    plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
-                 k.get("limit"), data_root)  # type: ignore[arg-type]
-    if plan.key["dataset_revision"] != k["dataset_revision"]:
-        raise ConfigError(f"{record_path}: dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, "
-                          f"the record was made on {k['dataset_revision']}; re-run the cell instead")
+    plan, episodes = _replan(old, data_root, f"{record_path}: ")
     if plan.key["inputs_hash"] != k.get("inputs_hash"):
         raise ConfigError(f"{record_path}: the task's inputs changed since this run (inputs hash "
                           f"{k.get('inputs_hash')} -> {plan.key['inputs_hash']}); re-run the cell instead")
-    episodes = [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
     preds = store.load_predictions(old)
     if [p.episode_id for p in preds] != [e.id for e in episodes]:
         raise ConfigError(f"{record_path}: stored predictions are for other episodes than the task prepares")
     metrics = plan.impl.score(episodes, preds, int(k["seed"]))
     extras = plan.impl.extras(episodes, preds) if hasattr(plan.impl, "extras") else dict(old.extras)
     key = {**k, "protocol_hash": plan.key["protocol_hash"]}
-    if not any(m1 != m2 for m1, m2 in zip(metrics, old.metrics)) and key == dict(k):
+    if tuple(metrics) == tuple(old.metrics) and key == dict(k):
         return CellResult(old, record_path, skipped=True)  # nothing changed
     provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k["protocol_hash"],
                   "inference_provenance": dict(old.provenance)}
