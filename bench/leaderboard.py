@@ -121,10 +121,10 @@ def _claims_tables(task: str) -> tuple[list[tuple[str, tuple[str, ...], list[tup
     claims = claims_for(task)
     if not claims:
         return [], ""
-    cats = list(dict.fromkeys(c.category for c in claims))
     out = []
     for metric in sorted({c.metric for c in claims}):
         sub = [c for c in claims if c.metric == metric]
+        cats = list(dict.fromkeys(c.category for c in sub))
         rows = []
         for paper, table, method in dict.fromkeys((c.paper, c.table, c.method) for c in sub):
             vals = {c.category: c.value for c in sub if (c.paper, c.table, c.method) == (paper, table, method)}
