@@ -39,6 +39,17 @@ baselines: Registry = Registry("method", {
     "hold-last": ("bench.baselines.hold_last:HoldLast",
                   "fusion reference: real-time upper body, rest held from the last delayed frame"),
     "ekf": ("bench.baselines.ekf:EKF", "constant-velocity Kalman filter per joint fusing both streams (paper 001)"),
+    "skeleton-cnn": ("bench.baselines.skeleton_cnn:SkeletonCNN",
+                     "paper 003: 17-layer CNN on the 5 most informative joints (Gaussian entropy)"),
+    "knn-dtw": ("bench.baselines.action_refs:KnnDTW",
+                "action reference: 1-NN under DTW on torso-relative, height-normalised sequences"),
+    "majority": ("bench.baselines.action_refs:Majority", "action reference: the training fold's most frequent class"),
+    "angles-raw": ("bench.baselines.joint_angles:AnglesRaw",
+                   "hip/knee angles straight from the noisy 3D joints; confidence = min of the three (paper 002)"),
+    "angles-sparse": ("bench.baselines.joint_angles:AnglesSparse",
+                      "sparse-coding denoising, dictionary from ground-truth angles, K=200, l1=10, l2=0.001 (paper 002)"),
+    "angles-ekf": ("bench.baselines.joint_angles:AnglesEKF",
+                   "constant-velocity Kalman filter + RTS smoother on the angle trajectories, noise fitted per fold"),
 })
 
 metrics: Registry = Registry("metric", {

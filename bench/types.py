@@ -127,13 +127,14 @@ class Prediction:
     scores: np.ndarray | None = None       # (T, P) person scores
     track_ids: np.ndarray | None = None    # (T, P) int
     angles: np.ndarray | None = None       # (T, A) degrees (joint-angles)
+    angle_confidence: np.ndarray | None = None  # (T, A) in [0, 1], per-angle confidence (joint-angles)
     label: str | None = None               # predicted class (action)
     class_scores: np.ndarray | None = None  # (C,) class scores (action)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The non-empty array fields, for storing."""
         out: dict[str, np.ndarray] = {}
-        for name in ("joints3d", "joints2d", "scores", "track_ids", "angles", "class_scores"):
+        for name in ("joints3d", "joints2d", "scores", "track_ids", "angles", "angle_confidence", "class_scores"):
             value = getattr(self, name)
             if value is not None:
                 out[name] = np.asarray(value)

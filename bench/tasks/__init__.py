@@ -43,9 +43,15 @@ TASKS: dict[str, Task] = {
         primary="mpjpe@100ms", default_split="all"),
     "joint-angles": Task(
         "joint-angles", "hip and knee angles from a noisy RGB-D skeleton with confidences",
-        inputs=("joints3d", "confidence"), targets=("angles",), prediction=("angles",),
-        metrics=(_spec("angle_rmse", "lower", "deg", "RMSE of hip and knee angles, mean over angles"),),
-        primary="angle_rmse", default_split="loso", runnable=False),
+        inputs=("joints3d", "confidence"), targets=("angles",), prediction=("angles", "angle_confidence"),
+        metrics=(_spec("angle_rmse", "lower", "deg",
+                       "mean over the 4 hip/knee angles of the RMSE over detected frames (confidence >= eps 0.2)"),
+                 *(_spec(f"angle_rmse_{n}", "lower", "deg",
+                         f"RMSE of the {n.replace('_', ' ')} angle over detected frames (confidence >= eps 0.2)")
+                   for n in ("left_hip", "right_hip", "left_knee", "right_knee")),
+                 _spec("angle_detection_rate", "higher", "fraction",
+                       "fraction of frames in which an angle is detected (confidence >= eps 0.2), mean over the 4 angles")),
+        primary="angle_rmse", default_split="loso"),
     "action": Task(
         "action", "class label of a skeleton sequence or video",
         inputs=("joints3d", "frames"), targets=("labels",), prediction=("label",),
@@ -79,7 +85,8 @@ class TaskImpl(Protocol):
 
 
 # Implementations, imported on first use: "task name" -> "module:Class".
-_IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.action:ActionTask"}
+_IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.action:ActionTask",
+          "joint-angles": "bench.tasks.joint_angles:JointAnglesTask"}
 
 
 def task_impl(name: str) -> TaskImpl:

@@ -94,35 +94,47 @@ class FusionTask:
         start, seg = self.protocol.past_frames, self.protocol.segment_frames
         specs = {m.name: m for m in self.spec.metrics}
         results = []
+        categories = sorted({str(ep.labels.get("category", "")) for ep in episodes})
         for d in self.protocol.delays:
             tag = _ms(d)
-            errors = [self._errors(ep, by_id.get(ep.id), start) for ep in episodes if ep.labels.get("delay") == tag]
-            if not errors:
+            scored = [(ep, self._errors(ep, by_id.get(ep.id), start)) for ep in episodes
+                      if ep.labels.get("delay") == tag]
+            if not scored:
                 continue  # a subset of the prepared episodes (e.g. --limit) may leave out a delay
-            for prefix, subset, rr in self._VARIANTS:
-                sums, counts = [], []
-                for err in errors:
-                    e = err[(subset, rr)]                                      # (N, Js) metres
-                    for s in range(0, e.shape[0], seg):
-                        sums.append(e[s : s + seg].sum())
-                        counts.append(e[s : s + seg].size)
-                sums_a, counts_a = np.asarray(sums), np.asarray(counts)
-                lo, hi = bootstrap_mean_ci(sums_a, counts_a, seed=seed, resamples=self.protocol.bootstrap_resamples)
-                spec = specs[f"{prefix}@{tag}"]
-                results.append(MetricValue(
-                    name=spec.name, value=float(sums_a.sum() / counts_a.sum()), direction=spec.direction,
-                    unit=spec.unit, n=len(sums_a), ci_low=lo, ci_high=hi,
-                    unit_of_analysis=f"{seg / self.protocol.fps:g} s segment",
-                    protocol=(("root-relative (each pose minus its own root, the mid-hip; root error 0 kept)"
-                               if rr else "absolute (world frame, no alignment)")
-                              + f"; {'all joints' if subset == 'all' else 'joints outside the real-time stream'}"
-                              f"; frames from {start} on at {self.protocol.fps:g} fps; mean over frames x joints"),
-                ))
+            groups = [("", [err for _, err in scored], self._VARIANTS)]
+            if len(categories) > 1:  # paper 001 reports each category (daily, dance, sport) separately
+                groups += [(f"[{c}]", [err for ep, err in scored if str(ep.labels.get("category", "")) == c],
+                            self._VARIANTS[:1]) for c in categories]
+            for suffix, errors, variants in groups:
+                for prefix, subset, rr in variants:
+                    results.append(self._pooled(errors, prefix, subset, rr, tag, suffix, specs, start, seg, seed))
         if not results:
             raise MethodError(f"no fusion episodes to score (expected labels delay in "
                               f"{', '.join(_ms(d) for d in self.protocol.delays)})")
         order = {m.name: i for i, m in enumerate(self.spec.metrics)}
-        return sorted(results, key=lambda m: order[m.name])
+        return sorted(results, key=lambda m: (order[m.name.split("[")[0]], m.name))
+
+    def _pooled(self, errors, prefix, subset, rr, tag, suffix, specs, start, seg, seed) -> MetricValue:
+        """MPJPE pooled over frames x joints of ``errors``, with a bootstrap CI over 1 s segments."""
+        sums, counts = [], []
+        for err in errors:
+            e = err[(subset, rr)]                                      # (N, Js) metres
+            for s in range(0, e.shape[0], seg):
+                sums.append(e[s : s + seg].sum())
+                counts.append(e[s : s + seg].size)
+        sums_a, counts_a = np.asarray(sums), np.asarray(counts)
+        lo, hi = bootstrap_mean_ci(sums_a, counts_a, seed=seed, resamples=self.protocol.bootstrap_resamples)
+        spec = specs[f"{prefix}@{tag}"]
+        return MetricValue(
+            name=spec.name + suffix, value=float(sums_a.sum() / counts_a.sum()), direction=spec.direction,
+            unit=spec.unit, n=len(sums_a), ci_low=lo, ci_high=hi,
+            unit_of_analysis=f"{seg / self.protocol.fps:g} s segment",
+            protocol=(("root-relative (each pose minus its skeleton's root; root error 0 kept)"
+                       if rr else "absolute (world frame, no alignment)")
+                      + f"; {'all joints' if subset == 'all' else 'joints outside the real-time stream'}"
+                      + (f"; category {suffix[1:-1]}" if suffix else "")
+                      + f"; frames from {start} on at {self.protocol.fps:g} fps; mean over frames x joints"),
+        )
 
     @staticmethod
     def _errors(ep: Episode, pred: Prediction | None, start: int) -> dict[tuple[str, bool], np.ndarray]:
