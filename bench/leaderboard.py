@@ -195,7 +195,10 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
     df = store.frame()
-    plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}) if not df.empty else {}
+    extras = {str(p.relative_to(store.root)): (str(r.key["task"]), str(r.key["dataset"]), str(r.key["method"]),
+                                               dict(r.extras))
+              for p, r in store.records() if r.extras}
+    plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}, extras) if not df.empty else {}
     written = []
     keep_csv = {f"{t.slug}.csv" for t in tabs}
     for old in out_dir.glob("*__*.csv"):

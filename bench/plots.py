@@ -78,19 +78,96 @@ def primary_vs_latency(rows, title: str, path: Path, primary: str) -> Path | Non
     return _save(fig, path)
 
 
-PLOTTERS: dict[str, Callable] = {"mpjpe_vs_delay": mpjpe_vs_delay, "primary_vs_latency": primary_vs_latency}
+def confusion_matrix(extras: dict, title: str, path: Path) -> Path | None:
+    """Action: the confusion matrix a run stored in its extras (rows true, columns predicted), row-normalised."""
+    labels, cm = extras.get("labels"), extras.get("confusion_matrix")
+    if not labels or not cm:
+        return None
+    plt = _pyplot()
+    m = np.asarray(cm, dtype=float)
+    norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1)
+    n = len(labels)
+    fig, ax = plt.subplots(figsize=(2.0 + 0.32 * n, 1.6 + 0.32 * n))
+    im = ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
+    ax.set_xticks(range(n), labels, rotation=90, fontsize=7)
+    ax.set_yticks(range(n), labels, fontsize=7)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("true")
+    ax.set_title(title)
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    return _save(fig, path)
 
 
-def draw_all(df, out_dir: Path, primaries: dict[str, str]) -> dict[tuple[str, str], list[Path]]:
-    """All plots for every (task, dataset) in ``df``; returns the written paths per table."""
+def rmse_vs_epsilon(runs: list[tuple[str, dict]], title: str, path: Path) -> Path | None:
+    """Joint angles: mean RMSE and detection rate against the confidence threshold (paper 002 Fig. 5)."""
+    runs = [(m, e) for m, e in runs if e.get("rmse_vs_epsilon")]
+    if not runs:
+        return None
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.2))
+    for method, e in runs:
+        eps = np.asarray(e["epsilons"], dtype=float)
+        rmse = np.asarray([np.nan if v is None else v for v in e["rmse_vs_epsilon"]["mean"]], dtype=float)
+        rate = np.asarray([np.nan if v is None else v for v in e["detection_rate_vs_epsilon"]["mean"]], dtype=float)
+        a1.plot(eps, rmse, marker=".", label=method)
+        a2.plot(eps, rate, marker=".", label=method)
+    a1.set_xlabel("confidence threshold epsilon")
+    a1.set_ylabel("mean RMSE (deg)")
+    a2.set_xlabel("confidence threshold epsilon")
+    a2.set_ylabel("detection rate")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    a1.legend()
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def accuracy_per_action(runs: list[tuple[str, dict]], title: str, path: Path) -> Path | None:
+    """Tracking: accuracy per action (jump, spin, Thomas total spin, ...) for each method, as grouped bars."""
+    runs = [(m, e["action_accuracy"]) for m, e in runs if isinstance(e.get("action_accuracy"), dict)]
+    if not runs:
+        return None
+    actions = sorted({a for _, acc in runs for a in acc})
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(1.5 + 0.9 * len(actions), 3.2))
+    width = 0.8 / len(runs)
+    for i, (method, acc) in enumerate(runs):
+        vals = [acc.get(a, {}).get("accuracy", np.nan) if isinstance(acc.get(a), dict) else acc.get(a, np.nan)
+                for a in actions]
+        ax.bar(np.arange(len(actions)) + i * width, np.asarray(vals, dtype=float), width, label=method)
+    ax.set_xticks(np.arange(len(actions)) + 0.4 - width / 2, actions, rotation=20)
+    ax.set_ylabel("tracking accuracy")
+    ax.set_ylim(0, 1)
+    ax.set_title(title)
+    ax.legend()
+    return _save(fig, path)
+
+
+PLOTTERS: dict[str, Callable] = {"mpjpe_vs_delay": mpjpe_vs_delay, "primary_vs_latency": primary_vs_latency,
+                                 "confusion_matrix": confusion_matrix, "rmse_vs_epsilon": rmse_vs_epsilon,
+                                 "accuracy_per_action": accuracy_per_action}
+
+
+def draw_all(df, out_dir: Path, primaries: dict[str, str],
+             extras: dict[str, tuple[str, str, str, dict]] | None = None) -> dict[tuple[str, str], list[Path]]:
+    """All plots for every (task, dataset) in ``df``; ``extras`` maps a record name to (task, dataset, method,
+    the record's extras). Returns the written paths per table."""
     written: dict[tuple[str, str], list[Path]] = {}
     plots = out_dir / "plots"
+    extras = extras or {}
     for (task, dataset), rows in sorted(df.groupby(["task", "dataset"]), key=lambda kv: kv[0]):
         slug = f"{task}__{dataset}"
         title = f"{task} on {dataset}"
+        runs = sorted((m, e) for (t, d, m, e) in extras.values() if (t, d) == (task, dataset))
         paths = []
         if task == "fusion":
             paths.append(mpjpe_vs_delay(rows, title, plots / f"{slug}__mpjpe_vs_delay.png"))
+        if task == "action":
+            paths += [confusion_matrix(e, f"{m} on {dataset}", plots / f"{slug}__{m}__confusion.png") for m, e in runs]
+        if task == "joint-angles":
+            paths.append(rmse_vs_epsilon(runs, title, plots / f"{slug}__rmse_vs_epsilon.png"))
+        if task == "tracking":
+            paths.append(accuracy_per_action(runs, title, plots / f"{slug}__accuracy_per_action.png"))
         paths.append(primary_vs_latency(rows, title, plots / f"{slug}__primary_vs_latency.png", primaries[task]))
         written[(task, dataset)] = [p for p in paths if p is not None]
     return written
