@@ -12,7 +12,7 @@ import numpy as np
 from bench.errors import ConfigError
 from bench.types import Skeleton
 
-__all__ = ["root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "POSETRACK17", "LAYOUTS",
+__all__ = ["upper_body_joints", "FUSION_UPPER", "root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "POSETRACK17", "LAYOUTS",
            "FUSION_UPPER_COCO17", "get_skeleton", "convert"]
 
 _COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
@@ -160,6 +160,19 @@ LAYOUTS: dict[str, Skeleton] = {s.name: s for s in (COCO17, MPII16, CAD60, KARD1
 # The upper body a VR headset tracks, in COCO-17 indices: head, arms and hips, like the first ten
 # Unity bones (Hips .. RightHand) that IOBT supplies in the D-LSAM release.
 FUSION_UPPER_COCO17: tuple[int, ...] = tuple(range(13))
+FUSION_UPPER: dict[str, tuple[int, ...]] = {
+    "coco17": FUSION_UPPER_COCO17,
+    "unity18": tuple(range(10)),                  # Hips, Chest, Neck, Head and both arms
+    "posetrack17": tuple(range(13)),
+    "blazepose33": tuple(range(25)),              # face, arms, hands and hips
+}
+
+
+def upper_body_joints(skeleton: Skeleton) -> tuple[int, ...]:
+    """The joints a headset's upper-body tracker sees in ``skeleton`` (head, arms, hips)."""
+    if skeleton.name not in FUSION_UPPER:
+        raise ConfigError(f"no upper-body joint set for layout {skeleton.name!r} (have: {', '.join(FUSION_UPPER)})")
+    return FUSION_UPPER[skeleton.name]
 
 
 def get_skeleton(name: str) -> Skeleton:

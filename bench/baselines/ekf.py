@@ -15,7 +15,7 @@ extrapolated by the motion model from their last delayed measurement.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from bench.baselines.fusion_common import FusionInputs, fusion_inputs
 from bench.errors import ConfigError
 from bench.types import Episode, Prediction
 
-__all__ = ["EKF", "EKFConfig", "ConstantVelocityFilter"]
+__all__ = ["EKF", "EKFConfig", "KalmanFusion", "PolynomialMotionFilter", "ConstantVelocityFilter"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,27 +46,38 @@ class EKFConfig:
                 raise ConfigError(f"EKFConfig.{name} must be a positive number, got {value!r}")
 
 
-class ConstantVelocityFilter:
-    """Vectorised Kalman filter over J joints x 3 axes; the 2x2 covariance is shared by a joint's axes."""
+class PolynomialMotionFilter:
+    """Vectorised Kalman filter over J joints x 3 axes with a polynomial motion model of ``order``.
 
-    def __init__(self, num_joints: int, dt: float, cfg: EKFConfig):
-        self.dt = dt
-        self.cfg = cfg
-        self.x = np.zeros((num_joints, 3, 2))                   # (J, 3, [p, v]) metres, m/s
-        self.P = np.zeros((num_joints, 2, 2))                   # (J, 2, 2)
+    ``order`` 1 is constant velocity (state [p, v], white-noise acceleration of density ``psd`` m²/s³), 2 is
+    constant acceleration ([p, v, a], white-noise jerk, m²/s⁵). The covariance is shared by a joint's axes.
+    """
+
+    def __init__(self, num_joints: int, dt: float, *, order: int, psd: float, init_stds: tuple[float, ...]):
+        from math import factorial
+
+        n = order + 1
+        if len(init_stds) != order:
+            raise ConfigError(f"expected {order} prior standard deviations (velocity{', acceleration' * (order > 1)}), "
+                              f"got {init_stds}")
+        self.dt, self.init_stds = dt, tuple(init_stds)
+        self.x = np.zeros((num_joints, 3, n))                   # (J, 3, [p, v, (a)]) SI units
+        self.P = np.zeros((num_joints, n, n))                   # (J, n, n)
         self.seen = np.zeros(num_joints, dtype=bool)
-        q = cfg.accel_psd
-        self.F = np.array([[1.0, dt], [0.0, 1.0]])
-        self.Q = q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        self.F = np.array([[dt ** (j - i) / factorial(j - i) if j >= i else 0.0 for j in range(n)] for i in range(n)])
+        # discretised white noise on the highest derivative: q dt^(2m+1-i-j) / ((m-i)! (m-j)! (2m+1-i-j))
+        m = order
+        self.Q = psd * np.array([[dt ** (2 * m + 1 - i - j) / (factorial(m - i) * factorial(m - j) * (2 * m + 1 - i - j))
+                                  for j in range(n)] for i in range(n)])
 
-    def copy(self) -> "ConstantVelocityFilter":
-        new = object.__new__(ConstantVelocityFilter)
-        new.dt, new.cfg, new.F, new.Q = self.dt, self.cfg, self.F, self.Q
+    def copy(self) -> "PolynomialMotionFilter":
+        new = object.__new__(PolynomialMotionFilter)
+        new.dt, new.init_stds, new.F, new.Q = self.dt, self.init_stds, self.F, self.Q
         new.x, new.P, new.seen = self.x.copy(), self.P.copy(), self.seen.copy()
         return new
 
     def predict(self) -> None:
-        self.x[..., 0] += self.dt * self.x[..., 1]
+        self.x = self.x @ self.F.T
         self.P = self.F @ self.P @ self.F.T + self.Q
 
     def update(self, joints: np.ndarray, z: np.ndarray, std: float) -> None:
@@ -76,18 +87,18 @@ class ConstantVelocityFilter:
         if joints.size == 0:
             return
         fresh = ~self.seen[joints]
-        if fresh.any():  # first sight: start at the measurement, velocity unknown
+        if fresh.any():  # first sight: start at the measurement, the derivatives unknown
             jf = joints[fresh]
+            self.x[jf] = 0.0
             self.x[jf, :, 0] = z[fresh]
-            self.x[jf, :, 1] = 0.0
-            self.P[jf] = np.diag([std**2, self.cfg.init_vel_std**2])
+            self.P[jf] = np.diag([std**2, *(s**2 for s in self.init_stds)])
             self.seen[jf] = True
         js, zs = joints[~fresh], z[~fresh]
         if js.size == 0:
             return
-        P = self.P[js]                                         # (Js, 2, 2)
+        P = self.P[js]                                         # (Js, n, n)
         S = P[:, 0, 0] + std**2                                # (Js,)
-        K = P[:, :, 0] / S[:, None]                            # (Js, 2)
+        K = P[:, :, 0] / S[:, None]                            # (Js, n)
         innov = zs - self.x[js, :, 0]                          # (Js, 3)
         self.x[js] += innov[:, :, None] * K[:, None, :]
         self.P[js] = P - K[:, :, None] * P[:, 0, :][:, None, :]
@@ -98,6 +109,11 @@ class ConstantVelocityFilter:
         return pos
 
 
+def ConstantVelocityFilter(num_joints: int, dt: float, cfg: EKFConfig) -> PolynomialMotionFilter:
+    """The constant-velocity filter of :class:`EKF` (kept as a name for readers and tests)."""
+    return PolynomialMotionFilter(num_joints, dt, order=1, psd=cfg.accel_psd, init_stds=(cfg.init_vel_std,))
+
+
 def _noise(configured: float | None, stated: float, fallback: float) -> float:
     if configured is not None:
         return configured
@@ -105,17 +121,17 @@ def _noise(configured: float | None, stated: float, fallback: float) -> float:
 
 
 class _OnlineFusion:
-    """The causal loop of the EKF: one :meth:`step` per output frame."""
+    """The causal loop of the Kalman fusion methods: one :meth:`step` per output frame."""
 
-    def __init__(self, inp: FusionInputs, cfg: EKFConfig):
+    def __init__(self, inp: FusionInputs, cfg, make_filter: Callable[[int, float], PolynomialMotionFilter]):
         self.inp, self.cfg = inp, cfg
         self.upper_std = _noise(cfg.upper_std, inp.upper_std, cfg.fallback_std)
         self.full_std = _noise(cfg.full_std, inp.full_std, cfg.fallback_std)
         self.all_joints = np.arange(inp.full.shape[1])
-        self.lagged = ConstantVelocityFilter(inp.full.shape[1], 1.0 / inp.fps, cfg)
+        self.lagged = make_filter(inp.full.shape[1], 1.0 / inp.fps)
         self.lag_frame = -1                                    # frame the lagged filter has reached
 
-    def _absorb(self, filt: ConstantVelocityFilter, frame: int, with_full: bool) -> None:
+    def _absorb(self, filt: PolynomialMotionFilter, frame: int, with_full: bool) -> None:
         if frame > 0 and filt.seen.any():
             filt.predict()
         filt.update(self.inp.upper_index, self.inp.upper[frame], self.upper_std)
@@ -134,18 +150,21 @@ class _OnlineFusion:
         return current.positions()
 
 
-class EKF(Method):
-    """Constant-velocity Kalman filter per joint fusing the real-time upper body and the delayed full body."""
+class KalmanFusion(Method):
+    """Shared body of the Kalman fusion methods; subclasses say which motion model (``_make_filter``)."""
 
-    name = "ekf"
-    version = "1"
     tasks = ("fusion",)
-    Config = EKFConfig
+
+    def _make_filter(self, num_joints: int, dt: float) -> PolynomialMotionFilter:
+        raise NotImplementedError
+
+    def _loop(self, inp: FusionInputs) -> _OnlineFusion:
+        return _OnlineFusion(inp, self.config, self._make_filter)
 
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         out = []
         for ep in episodes:
-            loop = _OnlineFusion(fusion_inputs(ep), self.config)
+            loop = self._loop(fusion_inputs(ep))
             pred = np.stack([loop.step(k) for k in range(ep.num_frames)])    # (T, J, 3)
             out.append(Prediction(episode_id=ep.id, joints3d=pred))
         return out
@@ -153,7 +172,7 @@ class EKF(Method):
     def latency_step(self, episode: Episode):
         """One real-time step in steady state: absorb the newly arrived delayed frame, propagate to now."""
         inp = fusion_inputs(episode)
-        loop = _OnlineFusion(inp, self.config)
+        loop = self._loop(inp)
         k0 = min(inp.num_frames - 2, max(inp.delay_frames + 30, 0))
         for k in range(k0):
             loop.step(k)
@@ -164,3 +183,14 @@ class EKF(Method):
             loop.step(k0)
 
         return step
+
+
+class EKF(KalmanFusion):
+    """Constant-velocity Kalman filter per joint fusing the real-time upper body and the delayed full body."""
+
+    name = "ekf"
+    version = "1"
+    Config = EKFConfig
+
+    def _make_filter(self, num_joints: int, dt: float) -> PolynomialMotionFilter:
+        return ConstantVelocityFilter(num_joints, dt, self.config)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.errors import ConfigError
-from bench.skeletons import FUSION_UPPER_COCO17
+from bench.skeletons import upper_body_joints
 from bench.types import Episode, Stream
 
 __all__ = ["VRUpperBody", "SmartphoneFullBody", "episode_rng"]
@@ -46,14 +46,15 @@ class VRUpperBody:
     """Headset upper-body tracker."""
 
     noise_std: float = 0.005                           # metres per axis, white
-    joints: tuple[int, ...] = FUSION_UPPER_COCO17      # COCO-17 indices it tracks (head, arms, hips)
+    joints: tuple[int, ...] | None = None              # indices it tracks; None: the layout's upper body
     delay: float = 0.0                                 # seconds
 
     def stream(self, ep: Episode, seed: int) -> Stream:
         gt = _gt(ep)
+        joints = tuple(self.joints) if self.joints is not None else upper_body_joints(ep.skeleton)
         rng = episode_rng(seed, ep.id, "vr-upper")
-        obs = gt[:, list(self.joints)] + rng.normal(0.0, self.noise_std, size=(gt.shape[0], len(self.joints), 3))
-        return Stream("upper", obs, np.arange(gt.shape[0]) / ep.fps, tuple(self.joints), self.delay, self.noise_std)
+        obs = gt[:, list(joints)] + rng.normal(0.0, self.noise_std, size=(gt.shape[0], len(joints), 3))
+        return Stream("upper", obs, np.arange(gt.shape[0]) / ep.fps, joints, self.delay, self.noise_std)
 
 
 @dataclass(frozen=True, slots=True)

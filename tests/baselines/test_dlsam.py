@@ -1,0 +1,159 @@
+"""D-LSAM (initial design, Method 4) and D-LSPF on toy-sized training: contract, causality, determinism, cache."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bench.baselines.dlsam.config import DLSAMConfig, DLSAMM4Config, DLSPFConfig
+from bench.errors import ConfigError, MethodError
+
+torch = pytest.importorskip("torch")
+
+TOY = dict(latent=8, wae_encoder=(16,), wae_decoder=(32, 32), wae_steps=40, wae_batch=64, dim=16, heads=2,
+           ts_steps=30, batch=16, stride=8)
+TOY_ASSIM = dict(obs_widths=(16,), assim_steps=40)
+
+
+def _methods():
+    from bench.baselines.dlsam.method import DLSAM, DLSAMM4, DLSPF
+
+    return {
+        "dlsam": lambda: DLSAM(DLSAMConfig(**TOY, **TOY_ASSIM), seed=0),
+        "dlsam-m4": lambda: DLSAMM4(DLSAMM4Config(**TOY, **TOY_ASSIM), seed=0),
+        "dlspf": lambda: DLSPF(DLSPFConfig(**TOY, particles=4), seed=0),
+    }
+
+
+@pytest.fixture(scope="module")
+def episodes():
+    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.tasks.fusion import FusionTask
+
+    eps = simulate_episodes("dlsam", subjects=2, reps=1, seed=0, classes=("walking", "box step"))
+    task = FusionTask()
+    train = task.prepare([e for e in eps if "_s01_" in e.id], 0)
+    test = task.prepare([e for e in eps if "_s02_" in e.id], 0)
+    return train, test[:2]     # test: one sequence at 100 and 400 ms
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    path = tmp_path_factory.mktemp("cache")
+    mp.setenv("BENCH_CACHE", str(path))
+    yield path
+    mp.undo()
+
+
+@pytest.fixture(scope="module")
+def fitted(episodes, cache):
+    train, _ = episodes
+    out = {}
+    for name, make in _methods().items():
+        m = make()
+        m.fit(train, "fusion")
+        out[name] = m
+    return out
+
+
+def test_config_errors():
+    with pytest.raises(ConfigError, match="latent must be an integer >= 1"):
+        DLSAMConfig(latent=0)
+    with pytest.raises(ConfigError, match="heads"):
+        DLSAMConfig(latent=8, dim=30, heads=4)
+    with pytest.raises(ConfigError, match="particles"):
+        DLSPFConfig(particles=0)
+    with pytest.raises(ConfigError, match="dropout"):
+        DLSAMM4Config(dropout=1.0)
+    full = DLSAMM4Config.full()
+    assert (full.latent, full.dim, full.epochs, full.obs_widths) == (64, 256, 30, (512, 256))
+    assert DLSPFConfig.full().particles == 100
+
+
+def test_import_loads_no_torch():
+    code = ("import sys, bench.baselines.dlsam, bench.baselines.dlsam.method, bench.baselines.ekf_ca; "
+            "print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_loss_decreases(fitted):
+    for name, m in fitted.items():
+        for stage, hist in m.history.items():
+            assert np.mean(hist[-10:]) < np.mean(hist[:10]), (name, stage)
+
+
+def test_predict_shapes_and_errors(fitted, episodes):
+    _, test = episodes
+    for name, m in fitted.items():
+        preds = m.predict(test)
+        assert [p.episode_id for p in preds] == [e.id for e in test]
+        for ep, p in zip(test, preds):
+            d = round(ep.stream("full").delay * ep.fps)
+            assert p.joints3d.shape == ep.joints3d.shape
+            assert np.isfinite(p.joints3d[d:]).all(), name
+    with pytest.raises(MethodError, match="call fit"):
+        _methods()["dlsam"]().predict(test)
+
+
+@pytest.mark.parametrize("name", ["dlsam", "dlsam-m4", "dlspf"])
+def test_causal(fitted, episodes, name):
+    """Data arriving after frame k (upper after k, full after k - D) does not change the output up to k."""
+    ep = episodes[1][1]                                            # the 400 ms episode
+    up, full = ep.stream("upper"), ep.stream("full")
+    d, k = round(full.delay * ep.fps), 50
+    up2 = replace(up, joints=np.concatenate([up.joints[: k + 1], up.joints[k + 1 :] + 0.5]))
+    full2 = replace(full, joints=np.concatenate([full.joints[: k - d + 1], full.joints[k - d + 1 :] - 0.5]))
+    changed = replace(ep, streams=(up2, full2))
+    a, b = (fitted[name].predict([e])[0].joints3d for e in (ep, changed))
+    np.testing.assert_array_equal(a[: k + 1], b[: k + 1])
+    assert not np.allclose(a[k + 1 :], b[k + 1 :])
+
+
+def test_deterministic_and_cached(fitted, episodes, tmp_path, monkeypatch):
+    train, test = episodes
+    fresh = _methods()["dlsam-m4"]()
+    monkeypatch.setenv("BENCH_CACHE", str(tmp_path))              # an empty cache: trains again
+    fresh.fit(train, "fusion")
+    assert fresh.cache_hits == []
+    np.testing.assert_array_equal(fresh.predict(test)[0].joints3d, fitted["dlsam-m4"].predict(test)[0].joints3d)
+    again = _methods()["dlsam-m4"]()
+    again.fit(train, "fusion")                                    # the same cache: loads every stage
+    assert again.cache_hits == ["wae", "dlsam-m4"]
+    np.testing.assert_array_equal(again.predict(test)[0].joints3d, fresh.predict(test)[0].joints3d)
+
+
+def test_save_load_latency_complexity(fitted, episodes, tmp_path):
+    from bench.baselines.dlsam.method import DLSAM
+    from bench.metrics.complexity import complexity
+
+    _, test = episodes
+    m = fitted["dlsam"]
+    m.save(tmp_path / "dlsam.pt")
+    loaded = DLSAM(seed=5)
+    loaded.load(tmp_path / "dlsam.pt")
+    assert loaded.config == m.config
+    np.testing.assert_array_equal(loaded.predict(test)[0].joints3d, m.predict(test)[0].joints3d)
+    for name in ("dlsam", "dlsam-m4"):
+        step = fitted[name].latency_step(test[0])
+        assert tuple(step().shape) == (1, test[0].skeleton.num_joints, 3)
+        module, shape = fitted[name].torch_model()
+        assert complexity(module, shape)["params"] > 0
+
+
+def test_beats_mean_pose(fitted, episodes):
+    """Learnability on a held-out subject: better than the training mean pose placed at the real-time root."""
+    from bench.skeletons import root_relative
+
+    train, test = episodes
+    mean_pose = np.mean([root_relative(e.joints3d, e.skeleton).mean(0) for e in train], axis=0)   # (J, 3)
+    ep = test[0]
+    truth = root_relative(ep.joints3d, ep.skeleton)[30:]
+    ref = np.linalg.norm(mean_pose - truth, axis=-1).mean()
+    pred = root_relative(fitted["dlsam-m4"].predict([ep])[0].joints3d, ep.skeleton)[30:]
+    assert np.linalg.norm(pred - truth, axis=-1).mean() < ref
