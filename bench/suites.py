@@ -1,10 +1,10 @@
 """Suites: declared lists of cells.
 
 - ``default``: the fusion slice on the real AIST++ sample (what ``make demo`` runs).
-- ``smoke``: every method on every dataset it applies to, on small subsets (``limit``); CI runs it and gates
-  on it with ``bench regress`` (under 15 minutes on 2 cores).
-- ``full``: the same cells without limits; it builds the published leaderboards and, like every suite,
-  resumes cell by cell (stored cells with a matching key are skipped).
+- ``smoke``: every method on every dataset it applies to, on the small datasets; CI runs it and gates on it
+  with ``bench regress`` (under 15 minutes on 2 cores).
+- ``full``: the smoke cells plus the larger simulated sets; it builds the published leaderboards and, like
+  every suite, resumes cell by cell (stored cells with a matching key are skipped).
 """
 
 from __future__ import annotations
@@ -12,24 +12,39 @@ from __future__ import annotations
 from bench.errors import ConfigError
 from bench.runner import Cell
 
-__all__ = ["SUITES", "get_suite", "COVERAGE"]
+__all__ = ["SUITES", "get_suite", "COVERAGE", "FULL_ONLY"]
 
-# (method, dataset, task): every method on every dataset it applies to. A contract test checks that each
-# registered method appears here, so a new method cannot be left out of the tables by accident.
-COVERAGE: tuple[tuple[str, str, str], ...] = (
-    ("hold-last", "aistpp", "fusion"),
-    ("ekf", "aistpp", "fusion"),
+FUSION = ("hold-last", "ekf", "ekf-ca")
+LEARNED_FUSION = ("dlsam", "dlsam-m4", "dlspf")
+ACTION_SKELETON = ("skeleton-cnn", "knn-dtw", "majority")
+ANGLES = ("angles-raw", "angles-sparse", "angles-ekf")
+
+# (method, dataset, task, split): every method on every dataset it applies to. A contract test checks that
+# each registered method appears, so a new method cannot be left out of the tables by accident.
+COVERAGE: tuple[tuple[str, str, str, str | None], ...] = (
+    *((m, "aistpp", "fusion", None) for m in FUSION),                       # real AIST++: no training data
+    *((m, "dlsam-sim", "fusion", "dlsam-1-2") for m in FUSION + LEARNED_FUSION),
+    *((m, "cad60-sim", "action", "loso") for m in ACTION_SKELETON),
+    *((m, "cad60-sim", "joint-angles", "loso") for m in ANGLES),
+)
+# Larger sets for the published tables only (minutes each on 2 cores).
+FULL_ONLY: tuple[tuple[str, str, str, str | None], ...] = (
+    *((m, "kard-sim", "action", "loso") for m in ACTION_SKELETON),
+    *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
 )
 
-SMOKE_LIMIT = None  # the real AIST++ sample is one sequence: the smoke run uses all of it
+
+def _cells(entries) -> tuple[Cell, ...]:
+    return tuple(Cell(method=m, dataset=d, task=t, split=s) for m, d, t, s in entries)
+
 
 SUITES: dict[str, tuple[Cell, ...]] = {
     "default": (
         Cell(method="hold-last", dataset="aistpp", task="fusion"),
         Cell(method="ekf", dataset="aistpp", task="fusion"),
     ),
-    "smoke": tuple(Cell(method=m, dataset=d, task=t, limit=SMOKE_LIMIT) for m, d, t in COVERAGE),
-    "full": tuple(Cell(method=m, dataset=d, task=t) for m, d, t in COVERAGE),
+    "smoke": _cells(COVERAGE),
+    "full": _cells(COVERAGE + FULL_ONLY),
 }
 
 

@@ -1,15 +1,15 @@
-from bench.registries import baselines
-from bench.suites import COVERAGE, SUITES, get_suite
+from bench.registries import baselines, datasets
+from bench.suites import COVERAGE, FULL_ONLY, SUITES, get_suite
 
 
 def test_every_registered_method_is_covered_by_the_full_suite():
-    covered = {m for m, _, _ in COVERAGE}
+    covered = {m for m, _, _, _ in COVERAGE + FULL_ONLY}
     assert set(baselines) <= covered, f"methods missing from bench.suites.COVERAGE: {set(baselines) - covered}"
-    for m, _, task in COVERAGE:
-        assert task in baselines.get(m).tasks
+    for m, d, task, _ in COVERAGE + FULL_ONLY:
+        assert task in baselines.get(m).tasks and d in datasets
 
 
-def test_smoke_and_full_have_the_same_cells_and_default_is_a_subset():
-    strip = lambda cells: {(c.method, c.dataset, c.task, c.seed) for c in cells}  # noqa: E731
-    assert strip(SUITES["smoke"]) == strip(SUITES["full"])
-    assert strip(get_suite("default")) <= strip(SUITES["full"])
+def test_smoke_is_part_of_full_and_default_part_of_smoke():
+    strip = lambda cells: {(c.method, c.dataset, c.task, c.split, c.seed) for c in cells}  # noqa: E731
+    assert strip(SUITES["smoke"]) <= strip(SUITES["full"])
+    assert {(c.method, c.dataset) for c in get_suite("default")} <= {(c.method, c.dataset) for c in SUITES["smoke"]}
