@@ -1,7 +1,7 @@
 """The `bench` command: a thin front over the Python API.
 
     bench ls datasets|baselines|metrics|tasks
-    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--store DIR] [--force]
+    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--store DIR] [--force]
     bench suite NAME [--store DIR] [--force]
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
                [--address ADDR] [--keep-going] [--store DIR] [--force]
@@ -108,7 +108,7 @@ def _run_one(cell, args, console) -> int:
 
     result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                       limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
-                      progress=console.is_terminal)
+                      progress=console.is_terminal, preset=cell.preset)
     k = result.record.key
     title = f"{k['method']} on {k['dataset']} ({k['task']}, split {k['split']}, seed {k['seed']})"
     if result.skipped:
@@ -124,7 +124,7 @@ def _cmd_run(args) -> int:
     from bench.runner import Cell
 
     cell = Cell(method=args.method, dataset=args.dataset, task=args.task, split=args.split, seed=args.seed,
-                limit=args.limit)
+                limit=args.limit, preset=args.preset)
     return _run_one(cell, args, _console())
 
 
@@ -408,6 +408,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--split", default=None, help="split protocol (default: the task's)")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
+    run.add_argument("--preset", default=None, help="a config preset of the method, e.g. full (the paper's sizes)")
     run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
     store_opts(run)
     run.set_defaults(fn=_cmd_run)

@@ -35,6 +35,7 @@ class Cell:
     split: str | None = None     # None: the task's default split
     seed: int = 0
     limit: int | None = None     # first K test episodes only (smoke runs); part of the key
+    preset: str | None = None    # a named config preset of the method, e.g. "full" (the paper's sizes)
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,11 +103,23 @@ class _Plan:
     method_cls: type[Method]
     dataset: object
     folds: list
+    config: object
+
+
+def _config(method_cls: type[Method], preset: str | None):
+    """The method's default config, or a named preset such as ``full`` (the paper's sizes)."""
+    if preset is None:
+        return None
+    factory = getattr(method_cls.Config, preset, None)
+    if not callable(factory):
+        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r}")
+    return factory()
 
 
 def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
-          data_root: str | Path | None) -> _Plan:
+          data_root: str | Path | None, preset: str | None = None) -> _Plan:
     method_cls = baselines.get(method)
+    config = _config(method_cls, preset)
     task_name = resolve_task(method_cls, task)
     spec = get_task(task_name)
     impl = task_impl(task_name)
@@ -123,16 +136,16 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
     key = {
         "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
         "method": method_cls.name, "method_version": method_cls.version,
-        "config_hash": config_hash(method_cls(seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
-        "inputs_hash": impl.inputs_hash(), "limit": limit,
+        "config_hash": config_hash(method_cls(config, seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
+        "inputs_hash": impl.inputs_hash(), "limit": limit, "preset": preset,
     }
-    stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed)
-    return _Plan(key, stem, task_name, impl, method_cls, ds, folds)
+    stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed) + (f"__{preset}" if preset else "")
+    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config)
 
 
 def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
              limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
-             data_root: str | Path | None = None, progress: bool = False,
+             data_root: str | Path | None = None, progress: bool = False, preset: str | None = None,
              latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
     """Run one cell and store its record atomically; skip it when the store has a record with the same key.
 
@@ -140,7 +153,7 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     """
     t_start = time.perf_counter()
     store = store if isinstance(store, Store) else Store(store)
-    plan = _plan(method, dataset, task, split, seed, limit, data_root)
+    plan = _plan(method, dataset, task, split, seed, limit, data_root, preset)
     with store.lock(plan.stem):
         if not force and store.matches(plan.stem, plan.key):
             return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
@@ -154,7 +167,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     preds: list[Prediction] = []
     with _progress(progress) as bar:
         for train, test in plan.folds:  # one model per fold: cross-validation never lets a model see its test subject
-            model = method_cls(seed=seed)
+            model = method_cls(plan.config, seed=seed)
             if train:
                 model.fit(impl.prepare(train, seed), plan.task)
             fold_eps = impl.prepare(test, seed)
@@ -190,7 +203,7 @@ def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tupl
     """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
     k = record.key
     plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
-                 k.get("limit"), data_root)  # type: ignore[arg-type]
+                 k.get("limit"), data_root, k.get("preset"))  # type: ignore[arg-type]
     if plan.key["dataset_revision"] != k["dataset_revision"]:
         raise ConfigError(f"{where}dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run "
                           f"was made on {k['dataset_revision']}; re-run the cell instead")
