@@ -52,6 +52,9 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     df = store.frame()
     if df.empty:
         return []
+    # a method fed ground truth (e.g. pose-tracker's default oracle-noisy poses) is marked as such
+    oracle = {str(p.relative_to(store.root)): any(str(v).startswith("oracle") for v in r.config.values())
+              for p, r in store.records()}
     out = []
     for (task, dataset), group in sorted(df.groupby(["task", "dataset"], sort=True), key=lambda kv: kv[0]):
         spec = TASKS[task]
@@ -65,6 +68,8 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
             by_metric = {r.metric: r for r in rec_rows.itertuples()}
             first = rec_rows.iloc[0]
             label = first["method"] if first["seed"] == 0 else f"{first['method']} (seed {first['seed']})"
+            if oracle.get(record):
+                label += " (oracle input)"
             if first["split"] != spec.default_split:
                 label += f" [{first['split']}]"
             sort_value = by_metric[primary].value if primary in by_metric else float("inf")

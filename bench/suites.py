@@ -26,11 +26,13 @@ COVERAGE: tuple[tuple[str, str, str, str | None], ...] = (
     *((m, "dlsam-sim", "fusion", "dlsam-1-2") for m in FUSION + LEARNED_FUSION),
     *((m, "cad60-sim", "action", "loso") for m in ACTION_SKELETON),
     *((m, "cad60-sim", "joint-angles", "loso") for m in ANGLES),
+    ("pose-tracker", "posetrack18", "tracking", "val"),                    # real PoseTrack18 frames
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
 FULL_ONLY: tuple[tuple[str, str, str, str | None], ...] = (
     *((m, "kard-sim", "action", "loso") for m in ACTION_SKELETON),
     *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
+    *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
 )
 
 

@@ -29,8 +29,17 @@ TASKS: dict[str, Task] = {
     "tracking": Task(
         "tracking", "per-frame poses with track ids, and action segments",
         inputs=("frames",), targets=("joints2d", "track_ids"), prediction=("joints2d", "track_ids"),
-        metrics=(_spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5 (PoseTrack poseval)"),),
-        primary="mota_joint", default_split="test", runnable=False),
+        metrics=(
+            _spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5, mean over joints (PoseTrack poseval)"),
+            _spec("mota", "higher", "%", "CLEAR MOTA on persons, keypoint-extent boxes, IoU >= 0.5 (TrackEval)"),
+            _spec("idf1", "higher", "%", "IDF1 on persons, keypoint-extent boxes, IoU >= 0.5 (TrackEval)"),
+            *(_spec(f"track_acc_{m}", "higher", "%",
+                    f"paper 000 tracking accuracy on {m.replace('_', ' ')} frames: GT joints matched at PCKh 0.5 "
+                    f"without an id switch") for m in ("jump", "spin", "thomas_total_spin")),
+            _spec("curve_fit_rate", "higher", "%", "share of GT-track frames within 5% of the pose curve's amplitude"),
+            _spec("curve_fit_rate_dtw", "higher", "%", "pose-curve fit rate after DTW alignment"),
+            _spec("curve_dtw", "lower", "% amplitude", "DTW distance per warping step / pose-curve amplitude")),
+        primary="mota_joint", default_split="test"),
     "fusion": Task(
         "fusion", "full-body 3D now, from a real-time upper-body stream and a delayed full-body stream",
         inputs=("streams",), targets=("joints3d",), prediction=("joints3d",),
@@ -86,7 +95,7 @@ class TaskImpl(Protocol):
 
 # Implementations, imported on first use: "task name" -> "module:Class".
 _IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.action:ActionTask",
-          "joint-angles": "bench.tasks.joint_angles:JointAnglesTask"}
+          "joint-angles": "bench.tasks.joint_angles:JointAnglesTask", "tracking": "bench.tasks.tracking:TrackingTask"}
 
 
 def task_impl(name: str) -> TaskImpl:
