@@ -46,6 +46,8 @@ baselines: Registry = Registry("method", {
                  "D-LSAM Method 4: observation-based batch correction of the delay window (paper 001, 5.2.4)"),
     "dlspf": ("bench.baselines.dlsam.method:DLSPF",
               "D-LSPF: particle filter in the WAE latent with soft resampling (paper 001 baseline)"),
+    "blazepose": ("bench.baselines.blazepose:BlazePose",
+                  "MediaPipe BlazePose (full): real pretrained reference, top-down in GT boxes, bundled model"),
     "detr-cmac": ("bench.baselines.detr_cmac:DETRCMAC",
                   "paper 000 improved DETR (hourglass, cross-scale encoder, deformable decoder) + CMAC curve tracking"),
     "pose-tracker": ("bench.baselines.pose_tracker:PoseTracker",

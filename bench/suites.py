@@ -21,23 +21,26 @@ ANGLES = ("angles-raw", "angles-sparse", "angles-ekf")
 
 # (method, dataset, task, split): every method on every dataset it applies to. A contract test checks that
 # each registered method appears, so a new method cannot be left out of the tables by accident.
-COVERAGE: tuple[tuple[str, str, str, str | None], ...] = (
+COVERAGE: tuple[tuple, ...] = (
     *((m, "aistpp", "fusion", None) for m in FUSION),                       # real AIST++: no training data
     *((m, "dlsam-sim", "fusion", "dlsam-1-2") for m in FUSION + LEARNED_FUSION),
     *((m, "cad60-sim", "action", "loso") for m in ACTION_SKELETON),
     *((m, "cad60-sim", "joint-angles", "loso") for m in ANGLES),
     ("pose-tracker", "posetrack18", "tracking", "val"),                    # real PoseTrack18 frames
+    *(("blazepose", d, "keypoints2d", None) for d in ("coco", "mpii", "posetrack18")),   # real images
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
-FULL_ONLY: tuple[tuple[str, str, str, str | None], ...] = (
+FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit])
     *((m, "kard-sim", "action", "loso") for m in ACTION_SKELETON),
     *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
+    ("blazepose", "dance-sim", "keypoints2d", "test", 8),                  # 8 videos: ~43k crops in all
 )
 
 
 def _cells(entries) -> tuple[Cell, ...]:
-    return tuple(Cell(method=m, dataset=d, task=t, split=s) for m, d, t, s in entries)
+    return tuple(Cell(method=e[0], dataset=e[1], task=e[2], split=e[3], limit=e[4] if len(e) > 4 else None)
+                 for e in entries)
 
 
 SUITES: dict[str, tuple[Cell, ...]] = {

@@ -3,9 +3,9 @@ from bench.suites import COVERAGE, FULL_ONLY, SUITES, get_suite
 
 
 def test_every_registered_method_is_covered_by_the_full_suite():
-    covered = {m for m, _, _, _ in COVERAGE + FULL_ONLY}
+    covered = {e[0] for e in COVERAGE + FULL_ONLY}
     assert set(baselines) <= covered, f"methods missing from bench.suites.COVERAGE: {set(baselines) - covered}"
-    for m, d, task, _ in COVERAGE + FULL_ONLY:
+    for m, d, task, *_ in COVERAGE + FULL_ONLY:
         assert task in baselines.get(m).tasks and d in datasets
 
 

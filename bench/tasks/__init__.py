@@ -21,11 +21,26 @@ def _spec(name: str, direction: str, unit: str, description: str) -> MetricSpec:
 
 TASKS: dict[str, Task] = {
     "keypoints2d": Task(
-        "keypoints2d", "2D keypoints of every person in an image",
+        "keypoints2d", "2D keypoints of every person in an image (top-down, ground-truth person boxes)",
         inputs=("frames", "boxes"), targets=("joints2d",), prediction=("joints2d", "scores"),
-        metrics=(_spec("oks_ap", "higher", "fraction", "COCO OKS AP@[.5:.95], maxDets 20"),
-                 _spec("pckh@0.5", "higher", "%", "PCKh at 0.5 head size")),
-        primary="oks_ap", default_split="test", runnable=False),
+        metrics=(
+            *(_spec(f"oks_{f.lower()}", "higher", "fraction", f"COCO keypoint {what}, maxDets 20 (pycocotools 2.0.11 "
+                    "parity), GT person boxes") for f, what in (
+                ("AP", "AP, OKS 0.50:0.95"), ("AP50", "AP at OKS 0.50"), ("AP75", "AP at OKS 0.75"),
+                ("APm", "AP, medium persons (32²-96² px²)"), ("APl", "AP, large persons (> 96² px²)"),
+                ("AR", "AR, OKS 0.50:0.95"), ("AR50", "AR at OKS 0.50"), ("AR75", "AR at OKS 0.75"),
+                ("ARm", "AR, medium persons"), ("ARl", "AR, large persons"))),
+            _spec("pckh@0.5", "higher", "%", "PCKh at 0.5 head size (PoseTrack head boxes; MPII head_top-upper_neck "
+                  "substitute), strict <, count-weighted"),
+            _spec("kp_accuracy", "higher", "fraction", "keypoint accuracy: correct / emitted labelled keypoints, "
+                  "correct = within 0.05 x GT box longer side"),
+            _spec("kp_recall", "higher", "fraction", "keypoint recall: correct / labelled keypoints (PCK@0.05 box)"),
+            _spec("kp_f", "higher", "fraction", "harmonic mean of kp_accuracy and kp_recall"),
+            _spec("oks_ap_blur_drop", "lower", "fraction", "oks_ap on clean frames minus oks_ap on motion-blurred frames"),
+            _spec("oks_ap_occlusion_drop", "lower", "fraction", "oks_ap on clean frames minus oks_ap with occluding patches"),
+            _spec("pckh_blur_drop", "lower", "%", "pckh@0.5 on clean frames minus on motion-blurred frames (points)"),
+            _spec("pckh_occlusion_drop", "lower", "%", "pckh@0.5 on clean frames minus with occluding patches (points)")),
+        primary="oks_ap", default_split="test"),
     "tracking": Task(
         "tracking", "per-frame poses with track ids, and action segments",
         inputs=("frames",), targets=("joints2d", "track_ids"), prediction=("joints2d", "track_ids"),
@@ -95,7 +110,8 @@ class TaskImpl(Protocol):
 
 # Implementations, imported on first use: "task name" -> "module:Class".
 _IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.action:ActionTask",
-          "joint-angles": "bench.tasks.joint_angles:JointAnglesTask", "tracking": "bench.tasks.tracking:TrackingTask"}
+          "joint-angles": "bench.tasks.joint_angles:JointAnglesTask", "tracking": "bench.tasks.tracking:TrackingTask",
+          "keypoints2d": "bench.tasks.keypoints2d:Keypoints2DTask"}
 
 
 def task_impl(name: str) -> TaskImpl:

@@ -1,0 +1,653 @@
+"""The keypoints2d task (paper 000, Tables 1-3): 2D keypoints of every person, top-down from person boxes.
+
+**Protocol: top-down with ground-truth person boxes.** A method reads ``Episode.frames`` and the annotated
+person boxes ``Episode.boxes (T, P, 4)`` xywh px, and returns ``Prediction.joints2d (T, P, J, 3)`` (x, y px,
+keypoint score) in the dataset's own layout, slot ``p`` being the person in box ``p``, plus person scores
+``Prediction.scores (T, P)``. Paper 000 does not say which boxes it used; MMPose's COCO tables use a person
+detector (56.4 human AP) while its training logs use ground-truth boxes, which reads 1.5-2 AP higher (mmpose
+#154, #993; reference/metrics.md b.1 item 7). Numbers here are therefore GT-box numbers: an upper bound on
+what the same model scores behind a detector. A slot without a box (NaN) is a person the method cannot see.
+
+Scoring, per dataset layout (only frames ``meta["labelled"]`` marks, where the adapter has that flag):
+
+- **COCO OKS** (layouts with OKS sigmas: coco17, posetrack17): the ten pycocotools numbers through
+  :func:`bench.metrics.coco.evaluate_keypoints` (maxDets 20). Every annotated slot is a GT person (COCO's
+  ``iscrowd`` / ``num_keypoints`` from ``meta`` where the adapter keeps them, else not crowd and the labelled
+  count). The OKS scale is the segment area ``meta["area"]`` where every person has one (COCO, dance); otherwise
+  (PoseTrack) ``0.53 x box w x h`` (xtcocotools ``use_area=False``); ``MetricValue.protocol`` says which. A
+  predicted person is a detection where any of its keypoints is finite, scored by ``Prediction.scores`` (the
+  mean keypoint score where that is missing); non-finite keypoints are misses. AP/AR over persons the
+  annotations cannot support (e.g. APm without medium persons, pycocotools' -1) is left out of the metrics.
+- **PCKh@0.5** where a head size exists: PoseTrack's head boxes (0.6 x diagonal, as poseval) or, for MPII
+  whose JSON has no head boxes, the declared substitute ``‖head_top − upper_neck‖``
+  (:func:`bench.metrics.pck.head_size_from_segment`; not comparable with box-based MPII PCKh). MMPose's strict
+  ``d < 0.5``; MPII's mean masks pelvis and thorax, other layouts average all joints (count-weighted).
+- **Keypoint accuracy / recall / F** at a PCK threshold (paper 000 Table 3 reports "Accuracy, Recall, F value"
+  without defining them; this is the definition used here). Over GT persons with at least one labelled joint
+  (``v > 0``), with ``s`` = the longer side of the person's GT box (the labelled keypoints' extent where there is
+  no box) and ``thr`` = :attr:`Keypoints2DProtocol.pck_thr` (0.05, MMPose's PCK default): a keypoint is
+  *emitted* when its predicted x, y are finite and its score is ``>= kp_score_thr`` (a NaN score counts as
+  emitted); it is *correct* when emitted, labelled and ``‖p̂ − p‖ / s < thr``. Joints the GT does not label are
+  not judged. Then ``kp_accuracy = Σ correct / Σ (emitted and labelled)`` (a precision: how many of the
+  keypoints the method commits to are right), ``kp_recall = Σ correct / Σ labelled`` and
+  ``kp_f = 2·A·R / (A + R)``, all pooled over persons. (Paper 000's own F values are not the harmonic mean of
+  its accuracy and recall, e.g. 74.35 / 78.23 → 75.48, so its exact definition is unknown.)
+
+**Robustness** (paper 000 Table 1, "Robustness testing": the fall in mAP under fast motion and occlusion):
+``prepare`` adds, per episode, copies whose frames are perturbed in image space, so it works on real data:
+motion blur (a directional line kernel, length a fraction of the person size, seeded angle) and occlusion
+(seeded solid patches over a seeded subset of each person's labelled joints). Methods receive them through
+``Episode.frames`` (ids ``<id>@blur``, ``<id>@occlusion``; targets unchanged). The drop metrics are clean minus
+perturbed, in the headline metric's unit (AP as a fraction, PCKh in percentage points), on the same episodes.
+
+All values carry seeded bootstrap 95% CIs over episodes (images for still-image sets, videos for clips), the
+drops paired (the same resampled episodes clean and perturbed). A missing prediction is a miss, not an error.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zlib
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from bench.datasets.frames import iter_frames
+from bench.errors import ConfigError, MethodError
+from bench.metrics.coco import (
+    CocoKeypointDetections,
+    CocoKeypointGT,
+    evaluate_keypoints,
+)
+from bench.metrics.pck import (
+    MPII_HEAD_SC_BIAS,
+    MPII_MEAN_EXCLUDED,
+    normalised_distances,
+    pckh,
+)
+from bench.tasks import TASKS
+from bench.types import Episode, MetricSpec, MetricValue, Prediction
+
+__all__ = [
+    "KEYPOINTS2D_METRICS",
+    "PERTURBATIONS",
+    "Keypoints2DProtocol",
+    "Keypoints2DTask",
+    "MotionBlur",
+    "Occlusion",
+    "PerturbedFrames",
+]
+
+_OKS_FIELDS = ("AP", "AP50", "AP75", "APm", "APl", "AR", "AR50", "AR75", "ARm", "ARl")
+PERTURBATIONS = ("blur", "occlusion")
+
+# The metrics this task emits, primary first, as declared in bench.tasks.TASKS.
+KEYPOINTS2D_METRICS: tuple[MetricSpec, ...] = tuple(TASKS["keypoints2d"].metrics)
+_SPECS = {m.name: m for m in KEYPOINTS2D_METRICS}
+
+
+@dataclass(frozen=True, slots=True)
+class MotionBlur:
+    """Directional motion blur: a normalised line kernel of seeded angle, convolved over the whole frame."""
+
+    length_frac: float = 0.05    # kernel length / longer side of the median person box in the frame
+    min_length: int = 3          # px; the kernel is at least this long (and odd)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.length_frac) and self.length_frac > 0):
+            raise ConfigError(f"motion blur length_frac must be > 0, got {self.length_frac!r}")
+        if self.min_length < 1:
+            raise ConfigError(f"motion blur min_length must be >= 1 px, got {self.min_length!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Occlusion:
+    """Solid patches of seeded colour over a seeded subset of each person's labelled joints."""
+
+    joint_frac: float = 0.15     # fraction of a person's labelled joints covered (at least one)
+    size_frac: float = 0.15      # patch side / longer side of the person's box
+    jitter: float = 0.25         # patch centre offset from the joint, uniform in ± jitter x side
+
+    def __post_init__(self) -> None:
+        if not 0 < self.joint_frac <= 1:
+            raise ConfigError(f"occlusion joint_frac must be in (0, 1], got {self.joint_frac!r}")
+        if not (np.isfinite(self.size_frac) and self.size_frac > 0):
+            raise ConfigError(f"occlusion size_frac must be > 0, got {self.size_frac!r}")
+        if not 0 <= self.jitter <= 1:
+            raise ConfigError(f"occlusion jitter must be in [0, 1], got {self.jitter!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Keypoints2DProtocol:
+    """Top-down keypoints scoring (see the module doc)."""
+
+    person_boxes: str = "ground-truth"   # the boxes methods read; GT is the one supported (MMPose's log setting)
+    pck_thr: float = 0.05                # kp_accuracy / kp_recall / kp_f: fraction of the GT box's longer side
+    kp_score_thr: float = 0.0            # keypoints scoring below are not emitted (0: every finite keypoint)
+    max_dets: int = 20                   # COCO keypoints' maxDets
+    perturbations: tuple[str, ...] = PERTURBATIONS   # robustness copies prepare adds; () for none
+    blur: MotionBlur = field(default_factory=MotionBlur)
+    occlusion: Occlusion = field(default_factory=Occlusion)
+    bootstrap_resamples: int = 1000      # PCKh and keypoint accuracy/recall/F (cheap ratios)
+    oks_bootstrap_resamples: int = 200   # OKS AP/AR: one full COCO evaluation per resample and condition
+
+    def __post_init__(self) -> None:
+        if self.person_boxes != "ground-truth":
+            raise ConfigError(f"keypoints2d person_boxes: only 'ground-truth' is supported, got {self.person_boxes!r}")
+        if not (np.isfinite(self.pck_thr) and self.pck_thr > 0):
+            raise ConfigError(f"keypoints2d pck_thr must be > 0, got {self.pck_thr!r}")
+        unknown = [p for p in self.perturbations if p not in PERTURBATIONS]
+        if unknown or len(set(self.perturbations)) != len(self.perturbations):
+            raise ConfigError(f"keypoints2d perturbations: expected distinct names from {PERTURBATIONS}, got "
+                              f"{self.perturbations!r}")
+        for name in ("bootstrap_resamples", "oks_bootstrap_resamples", "max_dets"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigError(f"keypoints2d {name} must be >= 1, got {getattr(self, name)!r}")
+
+
+# --------------------------------------------------------------------------------------------------- perturbations
+
+
+def _rng(seed: int, episode_id: str, t: int, kind: str) -> np.random.Generator:
+    # crc32, not hash(): the same pixels in every process (hash() is salted per interpreter)
+    return np.random.default_rng([seed & 0xFFFFFFFF, zlib.crc32(episode_id.encode()), t,
+                                  PERTURBATIONS.index(kind)])
+
+
+def _long_sides(boxes: np.ndarray) -> np.ndarray:
+    """Longer side ``(P,)`` px of boxes ``(P, 4)`` xywh; NaN where a box is missing or empty."""
+    s = np.max(boxes[:, 2:], axis=1) if boxes.size else np.zeros(0)
+    return np.where(np.isfinite(s) & (s > 0), s, np.nan)
+
+
+def motion_blur_kernel(length: int, angle_deg: float) -> np.ndarray:
+    """``(L, L)`` float32 kernel summing to 1: a line of ``length`` px through the centre at ``angle_deg``."""
+    c = (length - 1) / 2.0
+    r = np.linspace(-c, c, 4 * length)
+    a = np.deg2rad(angle_deg)
+    xs = np.clip(np.rint(c + r * np.cos(a)).astype(int), 0, length - 1)
+    ys = np.clip(np.rint(c + r * np.sin(a)).astype(int), 0, length - 1)
+    k = np.zeros((length, length), np.float32)
+    np.add.at(k, (ys, xs), 1.0)
+    return k / k.sum()
+
+
+def perturb_frame(img: np.ndarray, kind: str, boxes: np.ndarray, joints: np.ndarray, rng: np.random.Generator,
+                  blur: MotionBlur = MotionBlur(), occlusion: Occlusion = Occlusion()) -> np.ndarray:
+    """A perturbed copy of ``img (H, W, 3)`` uint8; ``boxes (P, 4)`` xywh and ``joints (P, J, 3)`` are the frame's
+    GT persons (sizes and joint positions). The input is not modified."""
+    out = np.array(img, dtype=np.uint8, copy=True)
+    sides = _long_sides(np.asarray(boxes, dtype=np.float64).reshape(-1, 4))
+    if kind == "blur":
+        import cv2  # frames are decoded through OpenCV already
+
+        scale = np.nanmedian(sides) if np.isfinite(sides).any() else float(min(out.shape[:2]))
+        length = max(int(blur.min_length), round(float(blur.length_frac * scale)))
+        length += 1 - length % 2                                              # odd: centred kernel
+        kernel = motion_blur_kernel(length, float(rng.uniform(0.0, 180.0)))
+        return cv2.filter2D(out, -1, kernel, borderType=cv2.BORDER_REFLECT)
+    if kind != "occlusion":
+        raise ConfigError(f"unknown perturbation {kind!r}; expected one of {PERTURBATIONS}")
+    h, w = out.shape[:2]
+    j = np.asarray(joints, dtype=np.float64).reshape(len(sides), -1, 3)
+    for p in range(len(sides)):
+        lab = np.flatnonzero((j[p, :, 2] > 0) & np.isfinite(j[p, :, :2]).all(-1))
+        if not lab.size:
+            continue
+        side = sides[p]
+        if not np.isfinite(side):
+            ext = j[p, lab, :2].max(0) - j[p, lab, :2].min(0)
+            side = float(ext.max())
+        side = max(4.0, occlusion.size_frac * side)
+        k = max(1, round(occlusion.joint_frac * lab.size))
+        for q in rng.choice(lab, size=k, replace=False):
+            cx, cy = j[p, q, :2] + rng.uniform(-occlusion.jitter, occlusion.jitter, 2) * side
+            colour = rng.integers(0, 256, 3)
+            x0, x1 = int(np.clip(round(cx - side / 2), 0, w)), int(np.clip(round(cx + side / 2), 0, w))
+            y0, y1 = int(np.clip(round(cy - side / 2), 0, h)), int(np.clip(round(cy + side / 2), 0, h))
+            out[y0:y1, x0:x1] = colour.astype(np.uint8)
+    return out
+
+
+class PerturbedFrames:
+    """A lazy ``Episode.frames`` reader: the base reader's frames, each perturbed on decode (seeded per frame).
+
+    Like :mod:`bench.datasets.frames` readers it is callable (``(T, H, W, 3)``), iterable and indexable.
+    """
+
+    __slots__ = ("base", "blur", "boxes", "episode_id", "joints", "kind", "n", "occlusion", "seed")
+
+    def __init__(self, base: object, kind: str, episode: Episode, seed: int, blur: MotionBlur, occlusion: Occlusion):
+        if kind not in PERTURBATIONS:
+            raise ConfigError(f"unknown perturbation {kind!r}; expected one of {PERTURBATIONS}")
+        self.base, self.kind, self.episode_id, self.seed = base, kind, episode.id, int(seed)
+        self.blur, self.occlusion = blur, occlusion
+        t_n = episode.num_frames
+        self.boxes = (np.asarray(episode.boxes, dtype=np.float64) if episode.boxes is not None
+                      else np.full((t_n, 0, 4), np.nan))                       # (T, P, 4)
+        self.joints = np.asarray(episode.joints2d, dtype=np.float64)            # (T, P, J, 3)
+        self.n = len(base) if hasattr(base, "__len__") else t_n                 # type: ignore[arg-type]
+
+    def _apply(self, t: int, img: np.ndarray) -> np.ndarray:
+        tt = min(t, self.joints.shape[0] - 1)
+        return perturb_frame(img, self.kind, self.boxes[tt], self.joints[tt],
+                             _rng(self.seed, self.episode_id, t, self.kind), self.blur, self.occlusion)
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for t, img in enumerate(iter_frames(self.base, f"episode {self.episode_id!r}")):
+            yield self._apply(t, img)
+
+    def __getitem__(self, t: int) -> np.ndarray:
+        if hasattr(self.base, "__getitem__"):
+            return self._apply(t, np.asarray(self.base[t]))                     # type: ignore[index]
+        for k, img in enumerate(self):
+            if k == t:
+                return img
+        raise IndexError(t)
+
+    def __call__(self) -> np.ndarray:
+        return np.stack(list(self)) if self.n else np.zeros((0, 0, 0, 3), np.uint8)
+
+    def __repr__(self) -> str:
+        return f"PerturbedFrames({self.kind}, {self.n} frames of {self.episode_id!r})"
+
+
+# --------------------------------------------------------------------------------------------------- scoring tables
+
+
+def _per_slot(meta: Any, key: str, t_n: int, p_n: int) -> np.ndarray | None:
+    """``meta[key]`` as a ``(T, P)`` array: (T, P) as stored, or (P,) for a still image (T = 1)."""
+    v = meta.get(key) if hasattr(meta, "get") else None
+    if v is None:
+        return None
+    a = np.asarray(v)
+    if a.shape == (t_n, p_n):
+        return a
+    if t_n == 1 and a.shape == (p_n,):
+        return a[None]
+    return None
+
+
+@dataclass(eq=False)
+class _Unit:
+    """One episode's scoring arrays (its scored frames only): GT and detections for OKS, persons for PCK."""
+
+    n_images: int
+    gt_img: np.ndarray          # (N,) local image index
+    gt_kp: np.ndarray           # (N, J, 3)
+    gt_box: np.ndarray          # (N, 4)
+    gt_area: np.ndarray         # (N,) NaN where the dataset has none
+    gt_crowd: np.ndarray        # (N,) bool
+    gt_numkp: np.ndarray        # (N,)
+    slots: np.ndarray           # (S, 2) (t, p) of the persons with >= 1 labelled joint
+    tgt: np.ndarray             # (S, J, 2)
+    vis: np.ndarray             # (S, J) bool labelled
+    norm: np.ndarray            # (S,) PCK normaliser: GT box longer side, NaN where none
+    head: np.ndarray            # (S,) PCKh head size, NaN where none
+    head_source: str = ""
+    det_img: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    det_kp: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2)))
+    det_score: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pred: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))   # (S, J, 3) at the slots
+
+
+def _scored_frames(ep: Episode) -> np.ndarray:
+    t_n = ep.num_frames
+    lab = ep.meta.get("labelled") if hasattr(ep.meta, "get") else None
+    if lab is not None and np.asarray(lab).shape == (t_n,):
+        return np.flatnonzero(np.asarray(lab, dtype=bool))
+    return np.arange(t_n)
+
+
+def _gt_unit(ep: Episode) -> _Unit:
+    if ep.joints2d is None:
+        raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no joints2d; keypoints2d needs 2D targets")
+    j = np.asarray(ep.joints2d, dtype=np.float64)                               # (T, P, J, 3)
+    t_n, p_n, k = j.shape[:3]
+    boxes = np.asarray(ep.boxes, dtype=np.float64) if ep.boxes is not None else np.full((t_n, p_n, 4), np.nan)
+    area = _per_slot(ep.meta, "area", t_n, p_n)
+    crowd = _per_slot(ep.meta, "iscrowd", t_n, p_n)
+    numkp = _per_slot(ep.meta, "num_keypoints", t_n, p_n)
+    heads = None                                                                # (T, P, 4) xywh px
+    hb = ep.meta.get("head_boxes") if hasattr(ep.meta, "get") else None
+    if hb is not None and np.asarray(hb).shape == (t_n, p_n, 4):
+        heads = np.asarray(hb, dtype=np.float64)
+    names = ep.skeleton.joints
+    seg = ("head_top" in names and "upper_neck" in names)
+    ht, un = (names.index("head_top"), names.index("upper_neck")) if seg else (-1, -1)
+    frames = _scored_frames(ep)
+    g: dict[str, list] = {k_: [] for k_ in ("img", "kp", "box", "area", "crowd", "numkp")}
+    s: dict[str, list] = {k_: [] for k_ in ("slot", "tgt", "vis", "norm", "head")}
+    sources: set[str] = set()
+    for i, t in enumerate(frames):
+        for p in range(p_n):
+            kp = j[t, p]
+            lab = (kp[:, 2] > 0) & np.isfinite(kp[:, :2]).all(-1)
+            box = boxes[t, p]
+            has_box = bool(np.isfinite(box).all() and box[2] > 0 and box[3] > 0)
+            if not (lab.any() or has_box):
+                continue                                                        # an empty slot
+            if not has_box:
+                lo, hi = kp[lab, :2].min(0), kp[lab, :2].max(0)
+                box = np.array([lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1]])
+            clean = np.zeros((k, 3))
+            clean[lab] = kp[lab]
+            g["img"].append(i)
+            g["kp"].append(clean)
+            g["box"].append(box)
+            g["area"].append(float(area[t, p]) if area is not None else np.nan)
+            g["crowd"].append(bool(crowd[t, p]) if crowd is not None else False)
+            g["numkp"].append(int(numkp[t, p]) if numkp is not None else int(lab.sum()))
+            if not lab.any():
+                continue
+            side = max(box[2], box[3])
+            head = np.nan
+            if heads is not None and np.isfinite(heads[t, p]).all():
+                head = MPII_HEAD_SC_BIAS * float(np.hypot(heads[t, p, 2], heads[t, p, 3]))
+                sources.add("head boxes (0.6 x diagonal)")
+            elif seg and lab[ht] and lab[un]:
+                head = float(np.linalg.norm(kp[ht, :2] - kp[un, :2]))
+                sources.add("head_top-upper_neck segment (declared substitute)")
+            s["slot"].append((t, p))
+            s["tgt"].append(np.where(lab[:, None], kp[:, :2], 0.0))
+            s["vis"].append(lab)
+            s["norm"].append(side if side > 0 else np.nan)
+            s["head"].append(head if head > 0 else np.nan)
+    n = len(g["img"])
+    m = len(s["slot"])
+    return _Unit(
+        n_images=len(frames), gt_img=np.asarray(g["img"], np.int64), gt_kp=np.asarray(g["kp"]).reshape(n, k, 3),
+        gt_box=np.asarray(g["box"]).reshape(n, 4), gt_area=np.asarray(g["area"], np.float64),
+        gt_crowd=np.asarray(g["crowd"], bool), gt_numkp=np.asarray(g["numkp"], np.int64),
+        slots=np.asarray(s["slot"], np.int64).reshape(m, 2), tgt=np.asarray(s["tgt"]).reshape(m, k, 2),
+        vis=np.asarray(s["vis"], bool).reshape(m, k), norm=np.asarray(s["norm"], np.float64),
+        head=np.asarray(s["head"], np.float64), head_source=", ".join(sorted(sources)),
+        pred=np.full((m, k, 3), np.nan))
+
+
+def _with_predictions(unit: _Unit, ep: Episode, pred: Prediction | None) -> _Unit:
+    """``unit`` with detections and slot predictions from ``pred`` (None: every person missed)."""
+    if pred is None or pred.joints2d is None:
+        return unit
+    t_n, p_n, k = np.asarray(ep.joints2d).shape[:3]
+    pj = np.asarray(pred.joints2d, dtype=np.float64)
+    if pj.ndim != 4 or pj.shape[:3] != (t_n, p_n, k) or pj.shape[3] not in (2, 3):
+        raise MethodError(f"episode {ep.id!r}: expected joints2d of shape ({t_n}, {p_n}, {k}, 3) (one slot per "
+                          f"person box, layout {ep.skeleton.name}), got {pj.shape}")
+    if pj.shape[3] == 2:
+        pj = np.concatenate([pj, np.full(pj.shape[:3] + (1,), np.nan)], axis=-1)
+    ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
+    if ps is not None and ps.shape != (t_n, p_n):
+        raise MethodError(f"episode {ep.id!r}: expected person scores of shape ({t_n}, {p_n}), got {ps.shape}")
+    frames = _scored_frames(ep)
+    img, kps, scores = [], [], []
+    for i, t in enumerate(frames):
+        for p in range(p_n):
+            xy = pj[t, p, :, :2]
+            if not np.isfinite(xy).any():
+                continue                                                        # no detection in this box
+            score = ps[t, p] if ps is not None else np.nan
+            if not np.isfinite(score):
+                kp_s = pj[t, p, :, 2][np.isfinite(pj[t, p, :, 2])]
+                score = float(kp_s.mean()) if kp_s.size else 1.0
+            img.append(i)
+            kps.append(xy)
+            scores.append(score)
+    slot_pred = pj[unit.slots[:, 0], unit.slots[:, 1]] if len(unit.slots) else unit.pred
+    return replace(unit, det_img=np.asarray(img, np.int64), det_kp=np.asarray(kps).reshape(len(img), k, 2),
+                   det_score=np.asarray(scores, np.float64), pred=slot_pred)
+
+
+# --------------------------------------------------------------------------------------------------- the task
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, np.ndarray) and x.ndim == 0:
+        x = x.item()
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_json_safe(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    return x
+
+
+class Keypoints2DTask:
+    """Top-down 2D keypoints with GT boxes: COCO OKS, PCKh@0.5, keypoint accuracy/recall/F, robustness drops."""
+
+    spec = TASKS["keypoints2d"]
+
+    def __init__(self, protocol: Keypoints2DProtocol | None = None):
+        self.protocol = protocol or Keypoints2DProtocol()
+
+    def protocol_hash(self) -> str:
+        blob = json.dumps({"task": "keypoints2d", "v": 1, "metrics": list(_SPECS), **asdict(self.protocol)},
+                          sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def inputs_hash(self) -> str:
+        p = self.protocol
+        blob = json.dumps({"task": "keypoints2d", "v": 1, "boxes": p.person_boxes, "perturbations": p.perturbations,
+                           "blur": asdict(p.blur), "occlusion": asdict(p.occlusion)}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
+        """Each episode as it is, followed by one perturbed copy per protocol perturbation (episodes with no
+        scored frame get none: there is nothing to score on them)."""
+        out = []
+        for ep in episodes:
+            if ep.joints2d is None:
+                raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no joints2d; keypoints2d needs 2D "
+                                  "keypoint targets")
+            out.append(ep)
+            if not self.protocol.perturbations or not len(_scored_frames(ep)):
+                continue
+            if ep.frames is None:
+                raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no frames to perturb; pass "
+                                  "Keypoints2DProtocol(perturbations=()) to score without robustness copies")
+            for kind in self.protocol.perturbations:
+                frames = PerturbedFrames(ep.frames, kind, ep, seed, self.protocol.blur, self.protocol.occlusion)
+                out.append(replace(ep, id=f"{ep.id}@{kind}", frames=frames,
+                                   labels={**ep.labels, "perturbation": kind, "source_episode": ep.id}))
+        return out
+
+    # ----------------------------------------------------------------------------------------------- scoring
+
+    def _conditions(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]):
+        """(source ids, layout, {condition: [unit per source id]}) of the episodes with scored frames."""
+        by_id = {p.episode_id: p for p in predictions}
+        clean = [ep for ep in episodes if "perturbation" not in ep.labels and len(_scored_frames(ep))]
+        if not clean:
+            raise MethodError("no keypoints2d episodes with scored (labelled) frames to score")
+        layouts = {ep.skeleton.name for ep in clean}
+        if len(layouts) > 1:
+            raise ConfigError(f"keypoints2d scores one joint layout at a time, got {sorted(layouts)}")
+        gt = {ep.id: _gt_unit(ep) for ep in clean}
+        ids = list(gt)
+        conds: dict[str, list[_Unit]] = {"none": [_with_predictions(gt[ep.id], ep, by_id.get(ep.id)) for ep in clean]}
+        pert: dict[str, dict[str, Episode]] = {}
+        for ep in episodes:
+            kind = ep.labels.get("perturbation")
+            if kind is not None:
+                pert.setdefault(kind, {})[ep.labels.get("source_episode", "")] = ep
+        for kind in self.protocol.perturbations:
+            eps = pert.get(kind, {})
+            if all(i in eps for i in ids):  # a partial set (e.g. --limit before prepare) has no paired drop
+                conds[kind] = [_with_predictions(gt[i], eps[i], by_id.get(eps[i].id)) for i in ids]
+        return ids, clean[0], conds
+
+    def _oks(self, units: list[_Unit], idx: np.ndarray, sigmas: np.ndarray, use_area: bool) -> np.ndarray:
+        """The ten COCO numbers ``(10,)`` (-1 where undefined) over the units ``idx`` (repeats allowed)."""
+        offs = np.cumsum([0] + [units[i].n_images for i in idx])
+
+        def cat(name: str) -> np.ndarray:
+            return np.concatenate([getattr(units[i], name) for i in idx])
+
+        gt_img = np.concatenate([units[i].gt_img + offs[r] for r, i in enumerate(idx)])
+        det_img = np.concatenate([units[i].det_img + offs[r] for r, i in enumerate(idx)])
+        n = len(gt_img)
+        gt = CocoKeypointGT(image_ids=np.arange(offs[-1]), image_id=gt_img, ann_id=np.arange(1, n + 1),
+                            keypoints=cat("gt_kp"), bbox=cat("gt_box"), area=cat("gt_area"), iscrowd=cat("gt_crowd"),
+                            num_keypoints=cat("gt_numkp"))
+        k = units[0].gt_kp.shape[1]
+        dets = CocoKeypointDetections(image_id=det_img, keypoints=np.concatenate(
+            [units[i].det_kp.reshape(-1, k, 2) for i in idx]), score=cat("det_score"))
+        stats = evaluate_keypoints(gt, dets, sigmas=sigmas, use_area=use_area, max_dets=self.protocol.max_dets)
+        return stats.as_array()
+
+    def _ratios(self, units: list[_Unit], mpii: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Per-unit sums ``(U,)`` for the ratio metrics, and the pooled per-joint tables for extras."""
+        thr, sthr = self.protocol.pck_thr, self.protocol.kp_score_thr
+        excluded = MPII_MEAN_EXCLUDED if mpii else ()
+        sums = {k: np.zeros(len(units)) for k in ("h_hit", "h_cnt", "correct", "emitted", "labelled")}
+        all_h = {"pred": [], "tgt": [], "vis": [], "head": []}
+        dropped = 0
+        for u, unit in enumerate(units):
+            if not len(unit.slots):
+                continue
+            ok = np.isfinite(unit.head)
+            dropped += int((~ok).sum())
+            if ok.any():
+                r = pckh(unit.pred[ok, :, :2], unit.tgt[ok], unit.vis[ok], unit.head[ok], thr=0.5, excluded=excluded)
+                keep = np.ones(r.counts.shape[0], bool)
+                keep[list(excluded)] = False
+                hits = np.rint(np.nan_to_num(r.per_joint) * r.counts / 100.0)
+                sums["h_hit"][u], sums["h_cnt"][u] = hits[keep].sum(), r.counts[keep].sum()
+                for key, arr in (("pred", unit.pred[ok, :, :2]), ("tgt", unit.tgt[ok]), ("vis", unit.vis[ok]),
+                                 ("head", unit.head[ok])):
+                    all_h[key].append(arr)
+            good = np.isfinite(unit.norm)
+            if good.any():
+                d, mask = normalised_distances(unit.pred[good, :, :2], unit.tgt[good], unit.vis[good],
+                                               unit.norm[good])
+                score = unit.pred[good, :, 2]
+                emitted = mask & np.isfinite(unit.pred[good, :, :2]).all(-1) & ~(score < sthr)
+                with np.errstate(invalid="ignore"):
+                    correct = emitted & (d < np.float32(thr))
+                sums["correct"][u], sums["emitted"][u] = correct.sum(), emitted.sum()
+                sums["labelled"][u] = mask.sum()
+        tables: dict[str, Any] = {"pckh_dropped_persons": dropped}
+        if all_h["pred"]:
+            r = pckh(*(np.concatenate(all_h[k]) for k in ("pred", "tgt", "vis", "head")), thr=0.5, excluded=excluded)
+            tables["pckh_per_joint"] = r.per_joint
+            tables["pckh_groups"] = r.groups
+        return sums, tables
+
+    @staticmethod
+    def _ratio_values(s: dict[str, np.ndarray], idx: np.ndarray) -> dict[str, np.ndarray]:
+        """Ratio metrics for each row of ``idx (R, U)`` (or a single ``(U,)``); NaN where undefined."""
+        g = {k: v[idx].sum(axis=-1) for k, v in s.items()}
+        with np.errstate(invalid="ignore", divide="ignore"):
+            acc = g["correct"] / g["emitted"]
+            rec = g["correct"] / g["labelled"]
+            f = np.where(acc + rec > 0, 2 * acc * rec / (acc + rec), np.where(np.isfinite(acc + rec), 0.0, np.nan))
+            return {"pckh@0.5": np.where(g["h_cnt"] > 0, 100.0 * g["h_hit"] / g["h_cnt"], np.nan),
+                    "kp_accuracy": np.where(g["emitted"] > 0, acc, np.where(g["labelled"] > 0, 0.0, np.nan)),
+                    "kp_recall": rec, "kp_f": f}
+
+    def _evaluate(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int,
+                  resample: bool = True):
+        ids, first, conds = self._conditions(episodes, predictions)
+        p = self.protocol
+        sk = first.skeleton
+        n_u = len(ids)
+        draws = np.random.default_rng(seed).integers(0, n_u, size=(p.bootstrap_resamples, n_u))
+        oks_draws = np.random.default_rng(seed).integers(0, n_u, size=(p.oks_bootstrap_resamples, n_u))
+        full = np.arange(n_u)
+        clean_units = conds["none"]
+        use_area = bool(all(np.isfinite(u.gt_area).all() for u in clean_units))
+        sigmas = None if sk.sigmas is None else np.asarray(sk.sigmas)
+        out: dict[str, dict[str, Any]] = {}
+        for c, units in conds.items():
+            r: dict[str, Any] = {}
+            if sigmas is not None:
+                r["oks"] = self._oks(units, full, sigmas, use_area)
+                if resample:
+                    # -1 (no GT in an area range of that resample) is undefined, not a value
+                    st = np.stack([self._oks(units, row, sigmas, use_area) for row in oks_draws])
+                    r["oks_draws"] = np.where(st > -1, st, np.nan)
+            sums, tables = self._ratios(units, sk.name == "mpii16")
+            r["ratio"] = self._ratio_values(sums, full)
+            if resample:
+                r["ratio_draws"] = self._ratio_values(sums, draws)
+            r["tables"] = tables
+            out[c] = r
+        head_src = sorted({u.head_source for u in clean_units if u.head_source})
+        return ids, first, out, use_area, head_src
+
+    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
+        ids, first, res, use_area, head_src = self._evaluate(episodes, predictions, seed)
+        p = self.protocol
+        n = len(ids)
+        unit = "image" if all(ep.fps == 0 for ep in episodes if ep.id in set(ids)) else "video"  # fps 0: stills
+        boxes = "top-down, ground-truth person boxes (MMPose log setting; detector boxes score lower)"
+        oks_scale = ("OKS scale = annotated segment area" if use_area
+                     else "OKS scale = 0.53 x GT box w x h (xtcocotools use_area=False: the set has no area)")
+        values: dict[str, tuple[float, np.ndarray, str]] = {}
+        clean = res["none"]
+        if "oks" in clean:
+            for i, f in enumerate(_OKS_FIELDS):
+                if clean["oks"][i] > -1:
+                    values[f"oks_{f.lower()}"] = (clean["oks"][i], clean["oks_draws"][:, i],
+                                                  f"{_SPECS[f'oks_{f.lower()}'].description}; {oks_scale}; {boxes}")
+        if np.isfinite(clean["ratio"]["pckh@0.5"]):
+            values["pckh@0.5"] = (clean["ratio"]["pckh@0.5"], clean["ratio_draws"]["pckh@0.5"],
+                                  f"PCKh@0.5 (d < 0.5, MMPose), head size from {' and '.join(head_src)}; "
+                                  + ("MPII mean without pelvis/thorax" if first.skeleton.name == "mpii16"
+                                     else "all joints") + f"; count-weighted; {boxes}")
+        for name in ("kp_accuracy", "kp_recall", "kp_f"):
+            if np.isfinite(clean["ratio"][name]):
+                what = (f"PCK threshold {p.pck_thr:g} x GT box longer side (strict <), keypoint score >= "
+                        f"{p.kp_score_thr:g} emitted; pooled over labelled joints; {boxes}")
+                values[name] = (clean["ratio"][name], clean["ratio_draws"][name], what)
+        for kind in p.perturbations:
+            if kind not in res:
+                continue
+            pr = res[kind]
+            what = (f"motion blur, line kernel {p.blur.length_frac:g} x median person box side, seeded angle"
+                    if kind == "blur" else
+                    f"occlusion, solid patches {p.occlusion.size_frac:g} x box side over {p.occlusion.joint_frac:g} "
+                    "of each person's labelled joints")
+            if "oks_ap" in values:
+                values[f"oks_ap_{kind}_drop"] = (clean["oks"][0] - pr["oks"][0],
+                                                 clean["oks_draws"][:, 0] - pr["oks_draws"][:, 0],
+                                                 f"{what}; paired resamples; {boxes}")
+            if "pckh@0.5" in values:
+                values[f"pckh_{kind}_drop"] = (clean["ratio"]["pckh@0.5"] - pr["ratio"]["pckh@0.5"],
+                                               clean["ratio_draws"]["pckh@0.5"] - pr["ratio_draws"]["pckh@0.5"],
+                                               f"{what}; paired resamples; {boxes}")
+        out = []
+        for spec in KEYPOINTS2D_METRICS:
+            if spec.name not in values:
+                continue
+            value, stats, proto = values[spec.name]
+            stats = np.asarray(stats, dtype=np.float64)
+            stats = stats[np.isfinite(stats)]             # resamples where the metric is undefined are left out
+            lo, hi = ((float(np.quantile(stats, 0.025)), float(np.quantile(stats, 0.975))) if stats.size
+                      else (None, None))
+            out.append(MetricValue(spec.name, float(value), spec.direction, spec.unit, n=n, ci_low=lo, ci_high=hi,
+                                   unit_of_analysis=unit, protocol=f"{spec.description}; {proto}"))
+        return out
+
+    def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
+        """Per condition: the ten COCO numbers (-1 undefined), per-joint PCKh, the ratio metrics; the protocol."""
+        _, first, res, use_area, head_src = self._evaluate(episodes, predictions, 0, resample=False)
+        conditions = {}
+        for c, r in res.items():
+            entry: dict[str, Any] = {k: v for k, v in r["ratio"].items()}
+            if "oks" in r:
+                entry["oks"] = dict(zip(_OKS_FIELDS, r["oks"]))
+            entry.update(r["tables"])
+            conditions["clean" if c == "none" else c] = entry
+        return _json_safe({"layout": first.skeleton.name, "joints": list(first.skeleton.joints),
+                           "oks_use_area": use_area, "head_size": head_src, "conditions": conditions,
+                           "protocol": asdict(self.protocol)})
