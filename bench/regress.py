@@ -42,17 +42,25 @@ class Finding:
 
 def _load_baseline(path: Path) -> dict:
     try:
-        raw = json.loads(path.read_text())
+        raw = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no baseline; create one with `bench regress --update`") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: baseline is not UTF-8 text (byte {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}:{exc.lineno}: baseline is not valid JSON ({exc.msg})") from None
     if not isinstance(raw, dict) or raw.get("schema_version") != 1 or not isinstance(raw.get("cells"), dict):
         raise ConfigError(f"{path}: expected {{'schema_version': 1, 'cells': {{...}}}}")
     for cell, metrics in raw["cells"].items():
+        if not isinstance(metrics, dict):
+            raise ConfigError(f"{path}: cells.{cell} must map metric names to entries, got {type(metrics).__name__}")
         for metric, entry in metrics.items():
-            missing = {"value", "direction", "tolerance"} - set(entry)
-            if missing or entry["direction"] not in ("lower", "higher") or entry["tolerance"] < 0:
+            ok = (isinstance(entry, dict) and {"value", "direction", "tolerance"} <= set(entry)
+                  and entry["direction"] in ("lower", "higher")
+                  and all(isinstance(entry[k], (int, float)) and not isinstance(entry[k], bool)
+                          and entry[k] == entry[k] for k in ("value", "tolerance"))
+                  and entry["tolerance"] >= 0)
+            if not ok:
                 raise ConfigError(f"{path}: cells.{cell}.{metric} needs value, direction lower|higher and "
                                   f"tolerance >= 0, got {entry}")
     return raw

@@ -117,6 +117,13 @@ def record_from_json(text: str, path: Path) -> RunRecord:
         raise StoreError(f"{path}: record is missing or has a malformed field ({exc})") from None
 
 
+def _text(path: Path) -> str:
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise StoreError(f"{path}: run record is not UTF-8 text (byte {exc.start})") from None
+
+
 def _npz_bytes(predictions: Iterable[Prediction]) -> bytes:
     arrays: dict[str, np.ndarray] = {}
     labels: dict[str, str] = {}
@@ -169,7 +176,7 @@ class Store:
         path = self.record_path(stem)
         if not path.is_file():
             return None
-        return record_from_json(path.read_text(), path)
+        return record_from_json(_text(path), path)
 
     def matches(self, stem: str, key: Mapping[str, object]) -> bool:
         """True when the stored record for ``stem`` has exactly this key (so the cell need not run again)."""
@@ -217,7 +224,7 @@ class Store:
         """Every record, sorted by file name (deterministic)."""
         if not self.records_dir.is_dir():
             return []
-        return [(p, record_from_json(p.read_text(), p)) for p in sorted(self.records_dir.glob("*.json"))]
+        return [(p, record_from_json(_text(p), p)) for p in sorted(self.records_dir.glob("*.json"))]
 
     def frame(self):
         """The store as a pandas DataFrame: one row per (cell, metric)."""

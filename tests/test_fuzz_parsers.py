@@ -79,6 +79,7 @@ def synth_root(tmp_path_factory):
     synth("gestures", gest, subjects=1, reps=1, seed=0, classes=("Help", "Park"))
     shutil.rmtree(gest / "videos")          # the mocap and label files are what is fuzzed; no decoding needed
     roots["gestures"] = gest
+    roots["dance"] = synth("dance", base / "dance", subjects=1, reps=1, seed=0, classes=("spin",))
     for name in ("coco", "mpii", "posetrack18"):
         shutil.copytree(SAMPLES / name, base / name)
         roots[name] = base / name
@@ -95,6 +96,7 @@ CASES = [
     ("coco", lambda r: r / "test_coco.json"),
     ("mpii", lambda r: r / "test_mpii.json"),
     ("posetrack18", lambda r: sorted((r / "annotations" / "val").glob("*.json"))[0]),
+    ("dance", lambda r: r / "annotations" / "dance.json"),
     ("dlsam", lambda r: sorted(r.glob("*.pkl"))[0]),
     ("aistpp", lambda r: sorted((r / "keypoints3d").glob("*.pkl"))[0]),
     ("aistpp", lambda r: r / "splits" / "crossmodal_train.txt"),
@@ -146,5 +148,23 @@ def test_mutated_run_records_raise_a_store_error(tmp_path_factory, m):
     path = res.path if res else next((base / "records").glob("*.json"))
     try:
         record_from_json(mutate(path.read_bytes(), m).decode("utf-8", "replace"), path)
+    except BenchError as exc:
+        assert str(exc).strip()
+
+
+@FUZZ
+@given(mutations())
+def test_mutated_regression_baselines_raise_a_config_error(tmp_path_factory, m):
+    import json
+
+    from bench.regress import compare
+    from bench.results import Store
+
+    base = tmp_path_factory.mktemp("base")
+    good = json.dumps({"schema_version": 1, "cells": {"c": {"mpjpe@100ms": {
+        "value": 0.03, "direction": "lower", "tolerance": 0.001}}}}, indent=1).encode()
+    (base / "baseline.json").write_bytes(mutate(good, m))
+    try:
+        compare(Store(base / "store"), base / "baseline.json")
     except BenchError as exc:
         assert str(exc).strip()
