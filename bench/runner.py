@@ -137,7 +137,8 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
         "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
         "method": method_cls.name, "method_version": method_cls.version,
         "config_hash": config_hash(method_cls(config, seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
-        "inputs_hash": impl.inputs_hash(), "limit": limit, "preset": preset,
+        "inputs_hash": impl.inputs_hash(), "limit": limit,
+        **({"preset": preset} if preset else {}),   # only presets change the key: default configs keep theirs
     }
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed) + (f"__{preset}" if preset else "")
     return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config)
