@@ -35,6 +35,8 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit])
     *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
     ("blazepose", "dance-sim", "keypoints2d", "test", 8),                  # 8 videos: ~43k crops in all
+    # learned keypoint models: train on the simulated dance videos, test on held-out ones and on real images
+    *((m, "dance-sim", "keypoints2d", "random-80-20", 4) for m in ("mc-hrnet-am", "hrnet-w32")),
 )
 
 
