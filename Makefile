@@ -17,7 +17,7 @@ FORCE_FLAG := $(if $(FORCE),--force,)
 LR_VENV := .venv-lerobot
 LR_STAMP := $(LR_VENV)/.installed
 
-.PHONY: demo test bench regress leaderboard clean venv lerobot lerobot-test
+.PHONY: demo test test-slow bench regress leaderboard clean venv lerobot lerobot-test
 
 venv: $(STAMP)
 
@@ -53,6 +53,9 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest
+
+test-slow: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -m slow
 
 bench: $(STAMP)
 	$(PY) -m pytest benchmarks --benchmark-only -p no:cacheprovider

@@ -115,7 +115,7 @@ def test_import_does_not_import_torch():
 
 @pytest.mark.slow
 @pytest.mark.xfail(reason="measured: the small config (120 CPU steps) detects no person above score 0.5 on "
-                          "dance-sim, so it only ties the empty-prediction reference", strict=False)
+                          "dance-sim, so it only ties the empty-prediction reference", strict=True)
 def test_learnability_on_dance_sim():
     from bench.registries import datasets
     from bench.tasks.tracking import TrackingTask

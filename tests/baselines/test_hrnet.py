@@ -136,7 +136,7 @@ def test_deterministic_and_cached(M, dance, tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="measured: 300 CPU steps from scratch give PCK@0.1 0.45 against the "
+@pytest.mark.xfail(strict=True, reason="measured: 300 CPU steps from scratch give PCK@0.1 0.45 against the "
                    "mean pose's 0.60 on this split; the small config does not learn enough to beat it")
 def test_beats_mean_pose_in_box(dance, tmp_path, monkeypatch):
     """The small default config, trained on one subject, against the training mean pose placed in each box."""

@@ -52,7 +52,6 @@ def test_formats_round_trip(tmp_path, name, adapter, n):
         assert [len(x) for x in ds.split("dlsam-1-2")] == [len(eps) // 2, len(eps) - len(eps) // 2]
 
 
-@pytest.mark.slow
 def test_gestures_and_dance_round_trip_with_video(tmp_path):
     g = datasets.get("gestures")(synth("gestures", tmp_path / "g", subjects=1, reps=1, seed=0, classes=("Help",)))
     (ep,) = g.episodes()
