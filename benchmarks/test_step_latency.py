@@ -27,7 +27,16 @@ def fusion_fold():
 
 @pytest.fixture(scope="module", autouse=True)
 def report():
+    try:
+        import torch  # the latency protocol pins torch to one thread, as the run records do
+    except ImportError:
+        torch = None
+    before = torch.get_num_threads() if torch is not None else None
+    if torch is not None:
+        torch.set_num_threads(1)
     yield
+    if torch is not None:
+        torch.set_num_threads(before)
     if MEASURED:
         print("\none real-time step, batch 1, 1 thread (median ms)   [paper 001 on a Meta Quest 3]")
         for name, ms in sorted(MEASURED.items()):
