@@ -35,6 +35,9 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit])
     *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
     ("blazepose", "dance-sim", "keypoints2d", "test", 8),                  # 8 videos: ~43k crops in all
+    # dense trajectories on the rendered elderly-gesture videos (paper 002 section 4)
+    *((m, "gestures-sim", "action", "loso") for m in ("dt-bovw", "dt-vlad", "dt-fisher", "dt-bovw-bbox",
+                                                       "dt-vlad-bbox", "dt-fisher-bbox")),
     # learned keypoint models: train on the simulated dance videos, test on held-out ones and on real images
     *((m, "dance-sim", "keypoints2d", "random-80-20", 4) for m in ("mc-hrnet-am", "hrnet-w32")),
 )
