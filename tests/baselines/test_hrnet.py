@@ -126,7 +126,7 @@ def test_deterministic_and_cached(M, dance, tmp_path, monkeypatch):
     a.fit(train, "keypoints2d")
     b = M(M.Config(**TINY), seed=3)
     b.fit(train, "keypoints2d")                       # trains and writes the checkpoint
-    assert not b.loaded_from_cache and len(list(tmp_path.glob(f"{M.name}-*.pt"))) == 1
+    assert not b.loaded_from_cache and len(list((tmp_path / "checkpoints").glob(f"{M.name}-*.pt"))) == 1
     c = M(M.Config(**TINY), seed=3)
     c.fit(train, "keypoints2d")
     assert c.loaded_from_cache

@@ -15,7 +15,7 @@ the box. The box source is documented in :mod:`.boxes`.
 Caches: trajectories per video under ``<cache>/dense-traj-features`` keyed by the grey frames' bytes and the
 tracking parameters (so leave-one-subject-out folds extract each video once); fitted models under
 ``<cache>`` keyed by (method, config hash, training-set fingerprint over the frame hashes, labels and boxes,
-seed), where ``<cache>`` is ``$BENCH_CACHE`` or ``~/.cache/hri-bench/checkpoints``. Written atomically.
+seed), where ``<cache>`` is ``$BENCH_CACHE/checkpoints`` or ``~/.cache/hri-bench/checkpoints``. Written atomically.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from bench.baselines.dense_traj.descriptors import CHANNELS
 from bench.baselines.dense_traj.encodings import Gmm, Pca, bovw, fisher_vector, fit_gmm, fit_pca, kmeans, vlad
 from bench.baselines.dense_traj.svm import OneVsAllSVM, channel_means, linear_kernel, multichannel_kernel
 from bench.baselines.dense_traj.tracking import DenseTracker, TrackParams, Trajectories, extract, grey_frames
-from bench.baselines.skeleton_cnn.cache import cache_dir
+from bench.baselines.common import checkpoint_dir as cache_dir
 from bench.errors import ConfigError, MethodError
 from bench.results import atomic_write_bytes
 from bench.types import Episode, Prediction

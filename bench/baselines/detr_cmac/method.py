@@ -21,6 +21,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from bench.baselines.common import checkpoint_dir, deterministic_torch
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.detr_cmac.cmac import CurveCMAC
 from bench.baselines.pose_tracker import link_poses, stack_tracks
@@ -87,30 +88,11 @@ class DETRCMACConfig:
 
 
 def _torch_ctx():
-    import contextlib
-
-    import torch
-
-    @contextlib.contextmanager
-    def ctx():
-        det, threads = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
-        torch.use_deterministic_algorithms(True)
-        torch.set_num_threads(1)
-        try:
-            yield
-        finally:
-            torch.use_deterministic_algorithms(det)
-            torch.set_num_threads(threads)
-
-    return ctx()
+    return deterministic_torch(1)
 
 
 def _cache_path(name: str, chash: str, fingerprint: str, seed: int) -> Path:
-    import os
-
-    root = os.environ.get("BENCH_CACHE")
-    base = Path(root) if root else Path.home() / ".cache" / "hri-bench" / "checkpoints"
-    return base / f"{name}-{chash}-{fingerprint}-s{seed}.pt"
+    return checkpoint_dir() / f"{name}-{chash}-{fingerprint}-s{seed}.pt"
 
 
 def _fingerprint(episodes: Sequence[Episode]) -> str:

@@ -24,14 +24,13 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-from contextlib import contextmanager
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from bench.baselines.common import checkpoint_dir, deterministic_torch
 from bench.baselines.base import Method, config_from_dict
 from bench.baselines.dlsam.config import DLSAMConfig, DLSAMM4Config, DLSPFConfig, LatentConfig
 from bench.baselines.fusion_common import FusionInputs, fusion_inputs
@@ -49,26 +48,12 @@ _TS_FIELDS = ("context", "horizon", "stride", "dim", "heads", "blocks", "flows",
 _CHUNK = 256   # output frames per forward pass in predict
 
 
-def cache_dir() -> Path:
-    """Checkpoints live under ``$BENCH_CACHE/checkpoints``, else ``~/.cache/hri-bench/checkpoints``."""
-    root = os.environ.get("BENCH_CACHE")
-    return Path(root) / "checkpoints" if root else Path.home() / ".cache" / "hri-bench" / "checkpoints"
+cache_dir = checkpoint_dir
 
 
-@contextmanager
 def _deterministic(threads: int):
     """Deterministic algorithms and ``threads`` intra-op threads (0: leave torch's setting), restored after."""
-    import torch
-
-    previous, n = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
-    torch.use_deterministic_algorithms(True, warn_only=True)
-    if threads:
-        torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        torch.use_deterministic_algorithms(previous)
-        torch.set_num_threads(n)
+    return deterministic_torch(threads, warn_only=True)
 
 
 def _ffill(a: np.ndarray) -> np.ndarray:

@@ -16,15 +16,14 @@ Frames are read as ``Episode.frames`` promises (BGR uint8) and fed to the networ
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
+from bench.baselines.common import checkpoint_dir, deterministic_torch
 from bench.baselines.hrnet.heatmaps import (apply_affine, box_center_size, crop_affine, dark_kernel, decode,
                                             encode, invert_affine, warp)
 from bench.datasets.frames import iter_frames
@@ -126,19 +125,7 @@ def make_batch(s: Samples, idx: np.ndarray, rng: np.random.Generator, cfg: Any) 
 
 
 # ----------------------------------------------------------------------------------------------- training
-@contextlib.contextmanager
-def torch_context(threads: int) -> Iterator[None]:
-    """Deterministic algorithms on a fixed number of intra-op threads, restoring the caller's settings."""
-    import torch
-
-    det, n = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        torch.use_deterministic_algorithms(det)
-        torch.set_num_threads(n)
+torch_context = deterministic_torch    # deterministic algorithms on a fixed number of intra-op threads
 
 
 def train_network(net: Any, s: Samples, cfg: Any, seed: int) -> list[float]:
@@ -225,9 +212,7 @@ def predict_episode(net: Any, ep: Episode, cfg: Any, batch: int = 64) -> tuple[n
 
 
 # -------------------------------------------------------------------------------------------- checkpoints
-def cache_dir() -> Path:
-    root = os.environ.get("BENCH_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "hri-bench" / "checkpoints"
+cache_dir = checkpoint_dir
 
 
 def training_fingerprint(episodes: Sequence[Episode]) -> str:

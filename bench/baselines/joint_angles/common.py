@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import hashlib
 import io
-import os
 import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from bench.baselines.common import checkpoint_dir
 from bench.errors import MethodError, MetricError
 from bench.metrics.angles import angle_confidence, hip_knee_specs, joint_angles
 from bench.types import Episode, Prediction
@@ -49,10 +49,7 @@ def angle_prediction(ep: Episode, angles: np.ndarray, confidence: np.ndarray) ->
                       angle_confidence=np.asarray(confidence, dtype=np.float64))
 
 
-def cache_dir() -> Path:
-    """$BENCH_CACHE or ~/.cache/hri-bench/checkpoints."""
-    root = os.environ.get("BENCH_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "hri-bench" / "checkpoints"
+cache_dir = checkpoint_dir
 
 
 def training_hash(episodes: Sequence[Episode]) -> str:

@@ -1,27 +1,25 @@
 """Checkpoint cache of the learned action methods: a second run on the same data, config and seed loads.
 
 Key: (method name, config hash (which includes the method version), fingerprint of the training episodes,
-seed). Files live under ``$BENCH_CACHE`` or ``~/.cache/hri-bench/checkpoints`` and are written atomically by
+seed). Files live under ``$BENCH_CACHE/checkpoints`` or ``~/.cache/hri-bench/checkpoints`` and are written atomically by
 the method (:func:`bench.results.atomic_write_bytes`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from bench.baselines.common import checkpoint_dir
 from bench.types import Episode
 
 __all__ = ["cache_dir", "checkpoint_path", "training_fingerprint"]
 
 
-def cache_dir() -> Path:
-    root = os.environ.get("BENCH_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "hri-bench" / "checkpoints"
+cache_dir = checkpoint_dir
 
 
 def training_fingerprint(episodes: Sequence[Episode], label: str) -> str:

@@ -20,6 +20,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from bench.baselines.common import deterministic_torch
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.skeleton_cnn.cache import checkpoint_path, training_fingerprint
 from bench.baselines.skeleton_cnn.preprocess import feature_tensor, prepare_sequence, select_joints
@@ -88,22 +89,7 @@ def _torch_context():
     time per fit on two cores), and a fixed thread count keeps the reduction order, hence the outputs, the same
     on every machine.
     """
-    import contextlib
-
-    import torch
-
-    @contextlib.contextmanager
-    def ctx():
-        det, threads = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
-        torch.use_deterministic_algorithms(True)
-        torch.set_num_threads(1)
-        try:
-            yield
-        finally:
-            torch.use_deterministic_algorithms(det)
-            torch.set_num_threads(threads)
-
-    return ctx()
+    return deterministic_torch(1)
 
 
 class SkeletonCNN(Method):
