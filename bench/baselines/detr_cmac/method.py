@@ -13,7 +13,6 @@ whole curve is used. torch is imported inside the methods only.
 from __future__ import annotations
 
 import hashlib
-import io
 from collections import Counter
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import checkpoint_dir, deterministic_torch
+from bench.baselines.common import checkpoint_dir, deterministic_torch, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.detr_cmac.cmac import CurveCMAC
 from bench.baselines.pose_tracker import link_poses, stack_tracks
@@ -393,25 +392,15 @@ class DETRCMAC(Method):
 
     # ----------------------------------------------------------------------------------------- checkpoints
     def save(self, path: Path) -> None:
-        import torch
-
-        from bench.results import atomic_write_bytes
-
         if self._detr is None:
             raise MethodError(f"{self.name}: nothing to save before fit")
         blob = {"config": asdict(self.config), "seed": self.seed, "version": self.version, "moves": self.moves,
                 "joints": self.num_joints, "losses": self.losses, "fusion_losses": self.fusion_losses,
                 "detr": self._detr.state_dict(), "fusion": self._fusion.state_dict()}
-        buf = io.BytesIO()
-        torch.save(blob, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+        save_checkpoint(path, blob)
 
     def load(self, path: Path) -> None:
-        import torch
-
-        blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-        if blob.get("version") != self.version:
-            raise MethodError(f"{path}: checkpoint of {self.name} version {blob.get('version')}, expected {self.version}")
+        blob = load_checkpoint(path, self.name, self.version)
         cfg = dict(blob["config"])
         cfg["image_size"] = tuple(cfg["image_size"])
         self.config = config_from_dict(DETRCMACConfig, cfg)

@@ -30,12 +30,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import checkpoint_dir, deterministic_torch
+from bench.baselines.common import checkpoint_dir, deterministic_torch, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict
 from bench.baselines.dlsam.config import DLSAMConfig, DLSAMM4Config, DLSPFConfig, LatentConfig
 from bench.baselines.fusion_common import FusionInputs, fusion_inputs
 from bench.errors import ConfigError, MethodError
-from bench.results import atomic_write_bytes
 from bench.skeletons import root_relative
 from bench.types import Episode, Prediction
 
@@ -238,9 +237,7 @@ class _LatentFusion(Method):
             except Exception:  # noqa: BLE001 - a corrupt or foreign file: train again and overwrite it
                 pass
         ck = train()
-        buf = io.BytesIO()
-        torch.save(ck, buf)
-        atomic_write_bytes(path, buf.getvalue())
+        save_checkpoint(path, ck)
         return ck
 
     # -- networks ----------------------------------------------------------------------------------------------
@@ -343,23 +340,15 @@ class _LatentFusion(Method):
 
     # -- checkpoints -------------------------------------------------------------------------------------------
     def save(self, path: Path) -> None:
-        import torch
-
         if self._nets is None:
             raise MethodError(f"{self.name}: nothing to save before fit")
         blob = {"name": self.name, "version": self.version, "config": json.dumps(self.config_dict(), default=list),
                 "meta": json.dumps(self._meta), "seed": self.seed,
                 "states": {k: v.state_dict() for k, v in self._nets.items()}}
-        buf = io.BytesIO()
-        torch.save(blob, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+        save_checkpoint(path, blob)
 
     def load(self, path: Path) -> None:
-        import torch
-
-        blob = torch.load(io.BytesIO(Path(path).read_bytes()), weights_only=True)
-        if blob.get("name") != self.name:
-            raise MethodError(f"{path}: expected a {self.name} checkpoint, got {blob.get('name')!r}")
+        blob = load_checkpoint(path, self.name, self.version)
         self.config = config_from_dict(self.Config, json.loads(blob["config"]))
         self._meta, self.seed = json.loads(blob["meta"]), int(blob["seed"])
         states = blob["states"]

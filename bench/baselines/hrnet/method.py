@@ -15,17 +15,16 @@ two shared CPU cores, see the report in tests/baselines/test_hrnet.py); ``Config
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from bench.baselines.common import load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.hrnet import train as T
 from bench.errors import ConfigError, MethodError
-from bench.results import atomic_write_bytes
 from bench.types import Episode, Prediction
 
 __all__ = ["HRNetW32Config", "HRNetW32Method", "MCHRNetAMConfig", "MCHRNetAMMethod"]
@@ -226,23 +225,13 @@ class _TopDownHeatmapMethod(Method):
         return net, (1, 3, self.config.input_height, self.config.input_width)
 
     def save(self, path: Path) -> None:
-        import torch
-
         if self._net is None:
             raise MethodError(f"{self.name}: nothing to save before fit")
-        blob = {"config": self.config_dict(), "seed": self.seed, "version": self.version,
-                "losses": list(self.losses), "state": self._net.state_dict()}
-        buf = io.BytesIO()
-        torch.save(blob, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+        save_checkpoint(path, {"config": self.config_dict(), "seed": self.seed, "version": self.version,
+                               "losses": list(self.losses), "state": self._net.state_dict()})
 
     def load(self, path: Path) -> None:
-        import torch
-
-        blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-        if blob.get("version") != self.version:
-            raise MethodError(f"{path}: checkpoint of {self.name} version {blob.get('version')}, "
-                              f"expected {self.version}")
+        blob = load_checkpoint(path, self.name, self.version)
         self.config = config_from_dict(self.Config, blob["config"])
         self.seed = int(blob["seed"])
         self.losses = [float(v) for v in blob["losses"]]

@@ -13,19 +13,17 @@ torch is imported inside the methods, so importing this module (or ``bench ls``)
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import deterministic_torch
+from bench.baselines.common import deterministic_torch, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.skeleton_cnn.cache import checkpoint_path, training_fingerprint
 from bench.baselines.skeleton_cnn.preprocess import feature_tensor, prepare_sequence, select_joints
 from bench.errors import ConfigError, MethodError
-from bench.results import atomic_write_bytes
 from bench.types import Episode, Prediction
 
 __all__ = ["SkeletonCNN", "SkeletonCNNConfig"]
@@ -228,24 +226,14 @@ class SkeletonCNN(Method):
 
     # ------------------------------------------------------------------------------------------ checkpoints
     def save(self, path: Path) -> None:
-        import torch
-
         if self._net is None:
             raise MethodError(f"{self.name}: nothing to save before fit")
-        blob = {"config": self.config_dict(), "seed": self.seed, "version": self.version,
+        save_checkpoint(path, {"config": self.config_dict(), "seed": self.seed, "version": self.version,
                 "classes": list(self.classes), "joints": list(self.joints), "skeleton": self.skeleton_name,
-                "losses": list(self.losses), "votes": list(self.votes), "state": self._net.state_dict()}
-        buf = io.BytesIO()
-        torch.save(blob, buf)
-        atomic_write_bytes(Path(path), buf.getvalue())
+                "losses": list(self.losses), "votes": list(self.votes), "state": self._net.state_dict()})
 
     def load(self, path: Path) -> None:
-        import torch
-
-        blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-        if blob.get("version") != self.version:
-            raise MethodError(f"{path}: checkpoint of {self.name} version {blob.get('version')}, "
-                              f"expected {self.version}")
+        blob = load_checkpoint(path, self.name, self.version)
         self.config = config_from_dict(SkeletonCNNConfig, blob["config"])
         self.seed = int(blob["seed"])
         self.classes = list(blob["classes"])
