@@ -1,7 +1,7 @@
 """The `bench` command: a thin front over the Python API.
 
     bench ls datasets|baselines|metrics|tasks
-    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--store DIR] [--force]
+    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--pretrain-on D[:S]] [--store DIR] [--force]
     bench suite NAME [--store DIR] [--force]
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
                [--address ADDR] [--keep-going] [--store DIR] [--force]
@@ -108,9 +108,11 @@ def _run_one(cell, args, console) -> int:
 
     result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                       limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
-                      progress=console.is_terminal, preset=cell.preset)
+                      progress=console.is_terminal, preset=cell.preset, pretrain=cell.pretrain)
     k = result.record.key
     title = f"{k['method']} on {k['dataset']} ({k['task']}, split {k['split']}, seed {k['seed']})"
+    if k.get("pretrain"):
+        title += f", pre-trained on {k['pretrain']['dataset']}"
     if result.skipped:
         console.print(f"[dim]skipped {title}: the store already holds this cell ({result.path}); "
                       f"--force runs it again[/dim]")
@@ -124,7 +126,7 @@ def _cmd_run(args) -> int:
     from bench.runner import Cell
 
     cell = Cell(method=args.method, dataset=args.dataset, task=args.task, split=args.split, seed=args.seed,
-                limit=args.limit, preset=args.preset)
+                limit=args.limit, preset=args.preset, pretrain=args.pretrain_on)
     return _run_one(cell, args, _console())
 
 
@@ -409,6 +411,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
     run.add_argument("--preset", default=None, help="a config preset of the method, e.g. full (the paper's sizes)")
+    run.add_argument("--pretrain-on", default=None, metavar="DATASET[:SPLIT]",
+                     help="learn from this dataset first (every episode, or the training side of SPLIT), retargeted "
+                          "to the tested layout; the tested split's training folds then fine-tune, where it has any")
     run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
     store_opts(run)
     run.set_defaults(fn=_cmd_run)
@@ -482,7 +487,7 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--root", default=None)
     info.set_defaults(fn=_cmd_data)
     syn = dsub.add_parser("synth", help="write a simulated dataset in its real on-disk format")
-    syn.add_argument("name", help="kard, cad60, gestures, dance, dlsam or aistpp")
+    syn.add_argument("name", help="kard, cad60, service, gestures, dance, dlsam or aistpp (or a registered *-sim name)")
     syn.add_argument("--out", required=True, help="a new folder")
     syn.add_argument("--subjects", type=int, default=4)
     syn.add_argument("--reps", type=int, default=2)

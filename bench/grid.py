@@ -50,7 +50,8 @@ def _run_one(cell: Cell, store_root: str, force: bool, data_root: str | None) ->
     store = Store(store_root)
     try:
         res = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
-                       limit=cell.limit, store=store, force=force, data_root=data_root, preset=cell.preset)
+                       limit=cell.limit, store=store, force=force, data_root=data_root, preset=cell.preset,
+                       pretrain=cell.pretrain)
     except BenchError as exc:
         return CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # a method bug: record it with its traceback and let the grid go on
@@ -64,7 +65,9 @@ def _record_failure(store: Store, outcome: CellOutcome) -> None:
     import json
 
     c = outcome.cell
-    name = f"{c.task or 'auto'}__{c.dataset}__{c.split or 'default'}__{c.method}__seed{c.seed}.json"
+    name = (f"{c.task or 'auto'}__{c.dataset}__{c.split or 'default'}__{c.method}__seed{c.seed}"
+            + (f"__{c.preset}" if c.preset else "") + (f"__pre-{c.pretrain.replace(':', '-')}" if c.pretrain else "")
+            + ".json")
     blob = json.dumps({"cell": asdict(c), "error": outcome.error}, indent=2, sort_keys=True) + "\n"
     atomic_write_bytes(store.root / "failures" / name, blob.encode())
 

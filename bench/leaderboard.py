@@ -32,7 +32,7 @@ class Table:
 
     @property
     def slug(self) -> str:
-        return f"{self.task}__{self.dataset}"
+        return f"{self.task}__{self.dataset.replace(' ', '-')}"
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -45,6 +45,13 @@ def _ci(value: float, lo: float | None, hi: float | None, digits: int) -> str:
     if lo is None or hi is None:
         return _fmt(value, digits)
     return f"{_fmt(value, digits)} [{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
+
+
+def _variant(method: str, preset: str, pretrain: str, split: str = "", default_split: str = "") -> str:
+    """A method's name as tables and plots show it: with its config preset, pre-training set and split (where
+    not the task's default), if any."""
+    return (method + (f" ({preset} config)" if preset else "") + (f" ← {pretrain}" if pretrain else "")
+            + (f" [{split}]" if split and split != default_split else ""))
 
 
 def tables(store: Store, out_dir: Path) -> list[Table]:
@@ -67,11 +74,10 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
         for record, rec_rows in group.groupby("record", sort=True):
             by_metric = {r.metric: r for r in rec_rows.itertuples()}
             first = rec_rows.iloc[0]
-            label = first["method"] if first["seed"] == 0 else f"{first['method']} (seed {first['seed']})"
+            name = _variant(first["method"], first["preset"], first["pretrain"])
+            label = name if first["seed"] == 0 else f"{name} (seed {first['seed']})"
             if oracle.get(record):
                 label += " (oracle input)"
-            if first["split"] != spec.default_split:
-                label += f" [{first['split']}]"
             sort_value = by_metric[primary].value if primary in by_metric else float("inf")
             cells.append((label, record, first, by_metric, sort_value))
         sign = 1.0 if direction == "lower" else -1.0
@@ -80,7 +86,7 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                    "n", "latency p50 / p95 (ms)", "params / FLOPs", "data", "record")
         rows = []
         csv_buf = io.StringIO()
-        csv_buf.write(",".join(["rank", "method", "split", "seed", "metric", "value", "ci_low", "ci_high", "n",
+        csv_buf.write(",".join(["rank", "method", "preset", "pretrain", "split", "seed", "metric", "value", "ci_low", "ci_high", "n",
                                 "unit", "latency_p50_ms", "latency_p95_ms", "params", "flops", "synthetic",
                                 "record"]) + "\n")
         for rank, (label, record, first, by_metric, _) in enumerate(cells, start=1):
@@ -95,6 +101,8 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
             if first["params"] == first["params"] and first["params"] is not None:
                 cx = f"{first['params'] / 1e6:.2f} M / {first['flops'] / 1e9:.2f} G"
             data = "synthetic" if first["synthetic"] else "real"
+            if first["pretrain"]:
+                data += f"; pre-trained on {'synthetic' if first['pretrain_synthetic'] else 'real'}"
             link = os.path.relpath(store.root / record, out_dir)
             rows.append((str(rank), label, *metric_cells, str(n), lat, cx, data, f"[json]({link})"))
             for m in present:
@@ -102,13 +110,55 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                     continue
                 r = by_metric[m]
                 csv_buf.write(",".join(str(v) for v in (
-                    rank, first["method"], first["split"], first["seed"], m, repr(float(r.value)),
+                    rank, first["method"], first["preset"], first["pretrain"], first["split"], first["seed"], m, repr(float(r.value)),
                     "" if r.ci_low is None else repr(float(r.ci_low)), "" if r.ci_high is None else repr(float(r.ci_high)),
                     r.n, r.unit, _csv_num(first["latency_p50_ms"]), _csv_num(first["latency_p95_ms"]),
                     _csv_num(first["params"]), _csv_num(first["flops"]), str(bool(first["synthetic"])).lower(), link,
                 )) + "\n")
         out.append(Table(task, dataset, columns, tuple(rows), csv_buf.getvalue()))
+    cx = _complexity_table(store, out_dir)
+    if cx is not None:
+        out.append(cx)
     return out
+
+
+# our registry name -> the paper's name in its complexity claims (paper 000 Table 1)
+_PAPER_NAMES = {"mc-hrnet-am": "MC-HRNet-AM", "hrnet-w32": "HRNet-W32"}
+_REFERENCE = "hrnet-w32"
+
+
+def _complexity_table(store: Store, out_dir: Path) -> Table | None:
+    """Params and FLOPs of each method's full (paper) network at the paper's input, from the run records that
+    measured it (``complexity["params_paper_config@HxW"]``), beside paper 000 Table 1's claims, with each
+    method's ratio to HRNet-W32 as we measure it and as the paper states it."""
+    found: dict[str, tuple[str, str, float, float]] = {}
+    for path, rec in store.records():   # sorted: the first record of each method is the one shown
+        for key, value in rec.complexity.items():
+            if key.startswith("params_paper_config@"):
+                size = key.partition("@")[2]
+                flops = rec.complexity.get(f"flops_paper_config@{size}")
+                if flops is not None:
+                    found.setdefault(str(rec.key["method"]), (str(path.relative_to(store.root)), size, value, flops))
+    if not found:
+        return None
+    claims = {(c.method, c.metric): c.value for c in claims_for("keypoints2d") if c.metric in ("params", "gflops")}
+    ref = found.get(_REFERENCE)
+    ref_paper = (claims.get((_PAPER_NAMES[_REFERENCE], "params")), claims.get((_PAPER_NAMES[_REFERENCE], "gflops")))
+    columns = ("rank", "method", "params (M)", "FLOPs (G)", "input", "paper params (M)", "paper GFLOPs",
+               f"params / FLOPs ÷ {_REFERENCE}, ours", f"params / FLOPs ÷ {_REFERENCE}, paper", "record")
+    csv = io.StringIO()
+    csv.write("method,input,params,flops,paper_params,paper_gflops,record\n")
+    rows = []
+    for rank, (method, (record, size, params, flops)) in enumerate(sorted(found.items(), key=lambda kv: kv[1][2]), 1):
+        pp, pf = claims.get((_PAPER_NAMES.get(method, ""), "params")), claims.get((_PAPER_NAMES.get(method, ""), "gflops"))
+        ours = f"{params / ref[2]:.3f} / {flops / ref[3]:.3f}" if ref else "–"
+        paper = (f"{pp / ref_paper[0]:.3f} / {pf / ref_paper[1]:.3f}"
+                 if None not in (pp, pf, *ref_paper) else "–")
+        link = os.path.relpath(store.root / record, out_dir)
+        rows.append((str(rank), method, f"{params / 1e6:.2f}", f"{flops / 1e9:.2f}", size,
+                     _fmt(None if pp is None else pp / 1e6, 2), _fmt(pf, 2), ours, paper, f"[json]({link})"))
+        csv.write(",".join((method, size, repr(params), repr(flops), _csv_num(pp), _csv_num(pf), link)) + "\n")
+    return Table("keypoints2d", "model complexity", columns, tuple(rows), csv.getvalue())
 
 
 def _csv_num(x) -> str:
@@ -200,7 +250,13 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
     df = store.frame()
-    extras = {str(p.relative_to(store.root)): (str(r.key["task"]), str(r.key["dataset"]), str(r.key["method"]),
+    if not df.empty:
+        df["method"] = [_variant(m, p, pre, sp, TASKS[t].default_split)
+                        for m, p, pre, sp, t in zip(df["method"], df["preset"], df["pretrain"], df["split"], df["task"])]
+    extras = {str(p.relative_to(store.root)): (str(r.key["task"]), str(r.key["dataset"]),
+                                               _variant(str(r.key["method"]), str(r.key.get("preset") or ""),
+                                                        str((r.key.get("pretrain") or {}).get("dataset", "")),
+                                                        str(r.key["split"]), TASKS[str(r.key["task"])].default_split),
                                                dict(r.extras))
               for p, r in store.records() if r.extras}
     plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}, extras) if not df.empty else {}

@@ -83,7 +83,7 @@ def render_html(tables: Sequence, plots: dict, claims_html: dict[str, str], out_
                     link = v[v.index("(") + 1 : -1] if v.startswith("[json](") else v
                     cells.append(f'<td><a href="{e(link)}">json</a></td>')
                 elif c == "data":
-                    cells.append(f'<td class="{e(v)}">{e(v)}</td>')
+                    cells.append(f'<td class="{e(v.split(";")[0])}">{e(v)}</td>')
                 else:
                     cells.append(f"<td>{e(v)}</td>")
             parts.append("<tr>" + "".join(cells) + "</tr>")

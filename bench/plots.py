@@ -148,6 +148,11 @@ PLOTTERS: dict[str, Callable] = {"mpjpe_vs_delay": mpjpe_vs_delay, "primary_vs_l
                                  "accuracy_per_action": accuracy_per_action}
 
 
+def _file_part(label: str) -> str:
+    """A method label ("skeleton-cnn [random-75-25]", "dlsam ← aistpp-sim") as a file-name part."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", label.replace("←", "from")).strip("-")
+
+
 def draw_all(df, out_dir: Path, primaries: dict[str, str],
              extras: dict[str, tuple[str, str, str, dict]] | None = None) -> dict[tuple[str, str], list[Path]]:
     """All plots for every (task, dataset) in ``df``; ``extras`` maps a record name to (task, dataset, method,
@@ -158,12 +163,13 @@ def draw_all(df, out_dir: Path, primaries: dict[str, str],
     for (task, dataset), rows in sorted(df.groupby(["task", "dataset"]), key=lambda kv: kv[0]):
         slug = f"{task}__{dataset}"
         title = f"{task} on {dataset}"
-        runs = sorted((m, e) for (t, d, m, e) in extras.values() if (t, d) == (task, dataset))
+        runs = sorted(((m, e) for (t, d, m, e) in extras.values() if (t, d) == (task, dataset)), key=lambda r: r[0])
         paths = []
         if task == "fusion":
             paths.append(mpjpe_vs_delay(rows, title, plots / f"{slug}__mpjpe_vs_delay.png"))
         if task == "action":
-            paths += [confusion_matrix(e, f"{m} on {dataset}", plots / f"{slug}__{m}__confusion.png") for m, e in runs]
+            paths += [confusion_matrix(e, f"{m} on {dataset}", plots / f"{slug}__{_file_part(m)}__confusion.png")
+                      for m, e in runs]
         if task == "joint-angles":
             paths.append(rmse_vs_epsilon(runs, title, plots / f"{slug}__rmse_vs_epsilon.png"))
         if task == "tracking":

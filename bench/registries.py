@@ -16,6 +16,8 @@ datasets: Registry = Registry("dataset", {
                     "PoseTrack18 pose tracking, one episode per video (real sample: 3 labelled frames + 5-frame clip)"),
     "cad60": ("bench.datasets.cad60:CAD60Dataset",
               "CAD-60 Kinect skeletons, 12 activities + still/random (real label sample: 68 sequences, no joints)"),
+    "service": ("bench.datasets.service:ServiceRobot",
+                "paper 003's service-robot set: 6 interactions + No Activity, 4 persons (unpublished; CAD-60 format)"),
     "kard": ("bench.datasets.kard:KARD", "KARD Kinect skeletons of 18 activities (15 joints, 30 fps nominal)"),
     "gestures": ("bench.datasets.gestures:Gestures", "elderly gesture commands of paper 002 (the project's own format)"),
     "dance": ("bench.datasets.dance:Dance", "dance videos in paper 000's set format: COCO-17 2D, track ids, tempo, moves"),
@@ -33,6 +35,8 @@ datasets: Registry = Registry("dataset", {
     "dlsam-sim": ("bench.datasets.synthetic.registered:DLSAMSim",
                   "simulated D-LSAM release: truth, headset upper body, phone full body (daily/dance/sport)"),
     "aistpp-sim": ("bench.datasets.synthetic.registered:AISTPPSim", "simulated AIST++-format dance motion, 60 fps"),
+    "service-sim": ("bench.datasets.synthetic.registered:ServiceSim",
+                    "simulated service-robot set in CAD-60 files (4 persons x 3 x 7 classes, Kinect noise)"),
 })
 
 baselines: Registry = Registry("method", {

@@ -243,8 +243,11 @@ class Store:
                     "latency_p50_ms": rec.latency.p50_ms if rec.latency else None,
                     "latency_p95_ms": rec.latency.p95_ms if rec.latency else None,
                     "params": rec.complexity.get("params"), "flops": rec.complexity.get("flops"),
+                    "preset": k.get("preset") or "", "pretrain": (k.get("pretrain") or {}).get("dataset", ""),
+                    "pretrain_synthetic": bool((k.get("pretrain") or {}).get("synthetic", False)),
                 })
         columns = ["record", "task", "dataset", "dataset_revision", "split", "method", "method_version", "seed",
                    "synthetic", "metric", "value", "ci_low", "ci_high", "n", "direction", "unit",
-                   "latency_p50_ms", "latency_p95_ms", "params", "flops"]
+                   "latency_p50_ms", "latency_p95_ms", "params", "flops", "preset", "pretrain",
+                   "pretrain_synthetic"]
         return pd.DataFrame(rows, columns=columns)

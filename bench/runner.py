@@ -36,6 +36,7 @@ class Cell:
     seed: int = 0
     limit: int | None = None     # first K test episodes only (smoke runs); part of the key
     preset: str | None = None    # a named config preset of the method, e.g. "full" (the paper's sizes)
+    pretrain: str | None = None  # "DATASET" or "DATASET:SPLIT": learn from it before the cell's own folds
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +105,35 @@ class _Plan:
     dataset: object
     folds: list
     config: object
+    pretrain: list | None = None  # raw episodes of the pre-training dataset, or None
+
+
+def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], dict, str]:
+    """The episodes, key entry and stem tag of ``--pretrain-on DATASET[:SPLIT]``.
+
+    Without a split every episode of the dataset is used; with one, the training side of that split (which
+    must have a single fold: a model pre-trains once).
+    """
+    name, _, split = spec.partition(":")
+    if not name:
+        raise ConfigError(f"--pretrain-on expects DATASET or DATASET:SPLIT, got {spec!r}")
+    if name == test_dataset:
+        raise ConfigError(f"--pretrain-on {name}: the cell already tests on {name}; its own training folds are "
+                          f"used without pre-training")
+    ds = datasets.get(name)()
+    if split:
+        folds = ds.folds(ds.resolve_split(split, split))
+        if len(folds) != 1:
+            raise ConfigError(f"--pretrain-on {spec}: split {split!r} has {len(folds)} folds; pre-training needs a "
+                              f"split with one training side (or none: every episode)")
+        episodes = list(folds[0][0])
+    else:
+        episodes = ds.episodes()
+    if not episodes:
+        raise ConfigError(f"--pretrain-on {spec}: no training episodes")
+    entry = {"dataset": name, "dataset_revision": ds.revision, "split": split or "all episodes",
+             "synthetic": bool(ds.synthetic)}
+    return episodes, entry, f"__pre-{name}" + (f"-{split}" if split else "")
 
 
 def _config(method_cls: type[Method], preset: str | None):
@@ -117,7 +147,7 @@ def _config(method_cls: type[Method], preset: str | None):
 
 
 def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
-          data_root: str | Path | None, preset: str | None = None) -> _Plan:
+          data_root: str | Path | None, preset: str | None = None, pretrain: str | None = None) -> _Plan:
     method_cls = baselines.get(method)
     config = _config(method_cls, preset)
     task_name = resolve_task(method_cls, task)
@@ -141,20 +171,32 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
         **({"preset": preset} if preset else {}),   # only presets change the key: default configs keep theirs
     }
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed) + (f"__{preset}" if preset else "")
-    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config)
+    pre_eps = None
+    if pretrain is not None:
+        pre_eps, entry, tag = _pretrain_plan(pretrain, dataset)   # --data-root is the tested set's
+        if any(train for train, _ in folds) and not method_cls.fine_tunes:
+            raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry['dataset']} "
+                              f"would be discarded by the training folds of split {split_name!r}; pick a split "
+                              f"with no training side or a method that fine-tunes")
+        key["pretrain"] = entry
+        stem += tag
+    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps)
 
 
 def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
              limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
              data_root: str | Path | None = None, progress: bool = False, preset: str | None = None,
-             latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
+             pretrain: str | None = None, latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
     """Run one cell and store its record atomically; skip it when the store has a record with the same key.
 
-    A lock per cell makes a second process that asks for the same cell wait, then find the record and skip.
+    ``pretrain`` ("DATASET" or "DATASET:SPLIT") makes every fold's model learn from that dataset first
+    (:meth:`Method.pretrain`), in the tested dataset's joint layout where the task can retarget it; the
+    record's key names it. A lock per cell makes a second process that asks for the same cell wait, then find
+    the record and skip.
     """
     t_start = time.perf_counter()
     store = store if isinstance(store, Store) else Store(store)
-    plan = _plan(method, dataset, task, split, seed, limit, data_root, preset)
+    plan = _plan(method, dataset, task, split, seed, limit, data_root, preset, pretrain)
     with store.lock(plan.stem):
         if not force and store.matches(plan.stem, plan.key):
             return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
@@ -166,9 +208,12 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     impl, method_cls = plan.impl, plan.method_cls
     test_eps: list[Episode] = []
     preds: list[Prediction] = []
+    pre = _prepared_pretrain(plan, seed)
     with _progress(progress) as bar:
         for train, test in plan.folds:  # one model per fold: cross-validation never lets a model see its test subject
             model = method_cls(plan.config, seed=seed)
+            if pre is not None:
+                model.pretrain(pre, plan.task)
             if train:
                 model.fit(impl.prepare(train, seed), plan.task)
             fold_eps = impl.prepare(test, seed)
@@ -189,6 +234,12 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
 
         module, input_shape = tm
         complexity = {k: float(v) for k, v in measure(module, input_shape).items()}
+    pm = model.paper_model()
+    if pm is not None:   # the paper's full network at its input size, beside the paper's params/FLOPs claims
+        from bench.metrics.complexity import complexity as measure
+
+        size = f"{pm[1][-2]}x{pm[1][-1]}"
+        complexity.update({f"{k}_paper_config@{size}": float(v) for k, v in measure(*pm).items()})
 
     pred_ref = store.write_predictions(plan.stem, preds)
     record = RunRecord(
@@ -200,15 +251,34 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     return CellResult(record, path, skipped=False)
 
 
+def _prepared_pretrain(plan: _Plan, seed: int) -> list[Episode] | None:
+    """The pre-training episodes as the task prepares them, in the tested episodes' joint layout."""
+    if plan.pretrain is None:
+        return None
+    target = next(ep for _, test in plan.folds for ep in test).skeleton
+    episodes = plan.pretrain
+    if any(ep.skeleton.name != target.name for ep in episodes) and hasattr(plan.impl, "adapt_layout"):
+        episodes = plan.impl.adapt_layout(episodes, target)
+    return plan.impl.prepare(episodes, seed)
+
+
 def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
     """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
     k = record.key
     plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
-                 k.get("limit"), data_root, k.get("preset"))  # type: ignore[arg-type]
+                 k.get("limit"), data_root, k.get("preset"), _pretrain_spec(k))  # type: ignore[arg-type]
     if plan.key["dataset_revision"] != k["dataset_revision"]:
         raise ConfigError(f"{where}dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run "
                           f"was made on {k['dataset_revision']}; re-run the cell instead")
     return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
+
+
+def _pretrain_spec(key) -> str | None:
+    """``--pretrain-on`` of a stored key."""
+    pre = key.get("pretrain")
+    if not pre:
+        return None
+    return pre["dataset"] + ("" if pre["split"] == "all episodes" else f":{pre['split']}")
 
 
 def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:

@@ -13,7 +13,7 @@ from bench.errors import ConfigError
 from bench.types import Skeleton
 
 __all__ = ["upper_body_joints", "FUSION_UPPER", "root_relative", "COCO17", "MPII16", "CAD60", "KARD15", "UNITY18", "BLAZEPOSE33", "POSETRACK17", "LAYOUTS",
-           "FUSION_UPPER_COCO17", "get_skeleton", "convert"]
+           "FUSION_UPPER_COCO17", "get_skeleton", "convert", "coco17_to_layout", "retarget", "RETARGETS"]
 
 _COCO_NAMES = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
                "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hip", "right_hip", "left_knee",
@@ -200,3 +200,82 @@ def root_relative(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
     if not skeleton.root:
         raise ConfigError(f"skeleton {skeleton.name!r} declares no root joints")
     return points - points[..., list(skeleton.root), :].mean(axis=-2, keepdims=True)
+
+
+def coco17_to_layout(coco: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """``coco (..., 17, 3)`` (x, y, score) of a COCO-17 predictor in ``skeleton``'s joint order, through the
+    layout's ``maps["coco17"]``; joints without a COCO counterpart get NaN x, y and score 0."""
+    if skeleton.name == "coco17":
+        return coco.copy()
+    if "coco17" not in skeleton.maps:
+        raise ConfigError(f"a COCO-17 predictor cannot fill layout {skeleton.name!r}: it has no map to coco17 "
+                          f"(maps: {', '.join(skeleton.maps) or 'none'})")
+    out = np.full(coco.shape[:-2] + (skeleton.num_joints, coco.shape[-1]), np.nan)
+    out[..., 2] = 0.0
+    for k, li in enumerate(skeleton.maps["coco17"]):   # li: index in the layout of COCO joint k
+        if li >= 0:
+            out[..., li, :] = coco[..., k, :]
+    return out
+
+
+def _up_axis(points: np.ndarray, shoulders: list[int], ankles: list[int]) -> np.ndarray:
+    """The unit vertical of a sequence ``(T, J, 3)``: the world axis along which the shoulders sit highest above
+    the ankles on average (datasets state Y up or Z up; this reads it from the data)."""
+    d = np.nanmean(points[:, shoulders].mean(axis=1) - points[:, ankles].mean(axis=1), axis=0)   # (3,)
+    axis = int(np.nanargmax(np.abs(d)))
+    up = np.zeros(3)
+    up[axis] = np.sign(d[axis]) or 1.0
+    return up
+
+
+def _coco17_to_unity18(p: np.ndarray) -> np.ndarray:
+    """COCO-17 3D joints ``(T, 17, 3)`` metres -> the 18 Unity Humanoid bones of the D-LSAM release.
+
+    Paper 001 converts AIST++ to Unity Humanoid before pre-training ("a proprietary algorithm"); AIST++'s
+    keypoints3d are COCO-17, so the bones COCO has no point for are placed by rule:
+    Hips = the hip joints' midpoint; Neck (the neck base) = the shoulders' midpoint; Chest two thirds of the
+    way from Hips to Neck; Head (the top of the neck) halfway from Neck to the ears' midpoint; Toes (the ball
+    of the foot) ahead of the ankle by 0.46 and below it by 0.12 shank lengths, along the pelvis's forward
+    direction on the ground plane (Winter's segment proportions: foot 0.152 H, shank 0.246 H, ankle height
+    0.039 H). The forward sign is the one the nose agrees with over the sequence.
+    """
+    c = {n: i for i, n in enumerate(_COCO_NAMES)}
+    g = lambda n: p[:, c[n]]                                              # noqa: E731 - (T, 3)
+    hips = 0.5 * (g("left_hip") + g("right_hip"))
+    neck = 0.5 * (g("left_shoulder") + g("right_shoulder"))
+    up = _up_axis(p, [c["left_shoulder"], c["right_shoulder"]], [c["left_ankle"], c["right_ankle"]])
+    fwd = np.cross(up, g("left_hip") - g("right_hip"))                   # (T, 3), horizontal
+    fwd /= np.linalg.norm(fwd, axis=1, keepdims=True).clip(1e-9)
+    face = g("nose") - 0.5 * (g("left_ear") + g("right_ear"))
+    if np.nansum(np.einsum("tc,tc->t", fwd, face)) < 0:
+        fwd = -fwd
+    out = np.empty((p.shape[0], 18, 3))
+    out[:, 0], out[:, 1], out[:, 2] = hips, hips + (2.0 / 3.0) * (neck - hips), neck
+    out[:, 3] = neck + 0.5 * (0.5 * (g("left_ear") + g("right_ear")) - neck)
+    for side, base in (("left", 4), ("right", 7)):
+        out[:, base], out[:, base + 1], out[:, base + 2] = g(f"{side}_shoulder"), g(f"{side}_elbow"), g(f"{side}_wrist")
+    for side, base in (("left", 10), ("right", 14)):
+        knee, ankle = g(f"{side}_knee"), g(f"{side}_ankle")
+        shank = np.linalg.norm(knee - ankle, axis=1, keepdims=True)
+        out[:, base], out[:, base + 1], out[:, base + 2] = g(f"{side}_hip"), knee, ankle
+        out[:, base + 3] = ankle + shank * (0.46 * fwd - 0.12 * up)
+    return out
+
+
+# (source layout, target layout) -> function on (T, J_source, 3) joints3d, for training on one dataset's
+# layout and testing on another's (``bench run --pretrain-on``).
+RETARGETS = {("coco17", "unity18"): _coco17_to_unity18}
+
+
+def retarget(points: np.ndarray, source: Skeleton, target: Skeleton) -> np.ndarray:
+    """3D joints ``(T, J_source, 3)`` of layout ``source`` as layout ``target`` ``(T, J_target, 3)``."""
+    if source.name == target.name:
+        return points
+    fn = RETARGETS.get((source.name, target.name))
+    if fn is None:
+        raise ConfigError(f"no retargeting from layout {source.name!r} to {target.name!r} (have: "
+                          f"{', '.join(f'{a} -> {b}' for a, b in RETARGETS)})")
+    if points.ndim != 3 or points.shape[1:] != (source.num_joints, 3):
+        raise ConfigError(f"expected joints of shape (T, {source.num_joints}, 3) in layout {source.name!r}, "
+                          f"got {points.shape}")
+    return fn(np.asarray(points, dtype=float))

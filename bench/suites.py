@@ -30,9 +30,13 @@ COVERAGE: tuple[tuple, ...] = (
     *(("blazepose", d, "keypoints2d", None) for d in ("coco", "mpii", "posetrack18")),   # real images
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
-FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit])
+FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pretrain]])
     *((m, "kard-sim", "action", "loso") for m in ACTION_SKELETON),
-    *((m, "gestures-sim", "joint-angles", "loso") for m in ANGLES),
+    # paper 003's service-robot activities (Hello, Stop, Call, Pointing, Going, Coming, No Activity), and its
+    # 75/25 protocol beside leave-one-subject-out on every skeleton set
+    *((m, "service-sim", "action", "loso") for m in ACTION_SKELETON),
+    *((m, d, "action", "random-75-25") for d in ("cad60-sim", "kard-sim", "service-sim") for m in ACTION_SKELETON),
+    *((m, d, "joint-angles", "loso") for d in ("gestures-sim", "kard-sim") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
     ("blazepose", "dance-sim", "keypoints2d", "test", 8),                  # 8 videos: ~43k crops in all
     # dense trajectories on the rendered elderly-gesture videos (paper 002 section 4)
@@ -40,12 +44,17 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit])
                                                        "dt-vlad-bbox", "dt-fisher-bbox")),
     # learned keypoint models: train on the simulated dance videos, test on held-out ones and on real images
     *((m, "dance-sim", "keypoints2d", "random-80-20", 4) for m in ("mc-hrnet-am", "hrnet-w32")),
+    # ... and the same models (their dance-sim training side) on the real COCO and MPII images
+    *((m, d, "keypoints2d", None, None, "dance-sim:random-80-20") for m in ("mc-hrnet-am", "hrnet-w32")
+      for d in ("coco", "mpii")),
+    # paper 001's protocol: WAE and time-stepping pre-trained on AIST++-format dance, fine-tuned on the D-LSAM set
+    *((m, "dlsam-sim", "fusion", "dlsam-1-2", None, "aistpp-sim") for m in LEARNED_FUSION),
 )
 
 
 def _cells(entries) -> tuple[Cell, ...]:
-    return tuple(Cell(method=e[0], dataset=e[1], task=e[2], split=e[3], limit=e[4] if len(e) > 4 else None)
-                 for e in entries)
+    return tuple(Cell(method=e[0], dataset=e[1], task=e[2], split=e[3], limit=e[4] if len(e) > 4 else None,
+                      pretrain=e[5] if len(e) > 5 else None) for e in entries)
 
 
 SUITES: dict[str, tuple[Cell, ...]] = {

@@ -148,6 +148,8 @@ def test_evaluation_speed(benchmark, files: tuple[Path, Path]) -> None:
     t_pycoco = _best(lambda: _run_pycoco(pg, pd), 2)
     t_fce = _best(lambda: _run_fce(fg, fd), 5)
     benchmark.pedantic(evaluate_keypoints, args=(gt, dets), rounds=15, iterations=1, warmup_rounds=1)
+    if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
+        return
     t_ours = benchmark.stats.stats.min
     r_py, r_fce = t_pycoco / t_ours, t_fce / t_ours
     benchmark.extra_info.update(t_ours_s=t_ours, t_pycocotools_s=t_pycoco, t_faster_coco_eval_s=t_fce,
@@ -174,6 +176,8 @@ def test_whole_command_speed(benchmark, files: tuple[Path, Path], tmp_path: Path
     assert ours_out.splitlines() == ref_lines
     t_ref = _best(lambda: run(ref_cmd), 2)
     benchmark.pedantic(run, args=(ours_cmd,), rounds=5, iterations=1, warmup_rounds=1)
+    if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
+        return
     t_ours = benchmark.stats.stats.min
     ratio = t_ref / t_ours
     benchmark.extra_info.update(t_ours_s=t_ours, t_pycocotools_script_s=t_ref, ratio=ratio)

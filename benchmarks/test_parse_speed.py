@@ -81,6 +81,8 @@ def _compare(benchmark, label: str, files: list[Path], ours, reference) -> None:
 
     t_ref = _best(lambda: [reference(p) for p in files], 3)
     benchmark.pedantic(run_ours, rounds=5, iterations=1, warmup_rounds=1)
+    if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
+        return
     t_ours = benchmark.stats.stats.min
     ratio = t_ref / t_ours
     benchmark.extra_info.update(megabytes=megabytes, ours_mb_s=megabytes / t_ours, loadtxt_mb_s=megabytes / t_ref,

@@ -49,7 +49,8 @@ def _time(benchmark, name: str, step) -> None:
     if name in PAPER_MS:
         benchmark.extra_info["paper_ms"] = PAPER_MS[name]
     benchmark.pedantic(step, rounds=50, warmup_rounds=5, iterations=1)
-    MEASURED[name] = benchmark.stats.stats.median * 1000.0
+    if benchmark.stats is not None:   # None under --benchmark-disable (one plain call)
+        MEASURED[name] = benchmark.stats.stats.median * 1000.0
 
 
 @pytest.mark.parametrize("method", FUSION_METHODS)

@@ -76,3 +76,26 @@ def test_committed_leaderboards_are_what_the_committed_store_regenerates(tmp_pat
     for name in expected:
         assert (committed / name).read_bytes() == (tmp_path / name).read_bytes(), \
             f"leaderboards/{name} is stale: run `bench leaderboard`"
+
+
+def test_complexity_table_and_pretrained_rows_come_from_the_records(filled, tmp_path):
+    """Params/FLOPs of the paper configs (stored per record) beside paper 000's claims, with ratios to HRNet-W32;
+    a pre-trained run is its own row, labelled with its pre-training set."""
+    base = filled.get("fusion__aistpp__all__ekf__seed0")
+    for method, params, flops in (("hrnet-w32", 28.5e6, 15.3e9), ("mc-hrnet-am", 1.65e6, 0.59e9)):
+        rec = replace(base, key={**base.key, "method": method}, complexity={
+            "params": 1.0, "flops": 2.0, "params_paper_config@256x192": params, "flops_paper_config@256x192": flops})
+        filled.write_record(f"fusion__aistpp__all__{method}__seed0", rec)
+    pre = replace(base, key={**base.key, "pretrain": {"dataset": "aistpp-sim", "dataset_revision": "x",
+                                                      "split": "all episodes", "synthetic": True}})
+    filled.write_record("fusion__aistpp__all__ekf__seed0__pre-aistpp-sim", pre)
+    build(filled, tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    assert "### keypoints2d on model complexity" in text
+    row = next(line for line in text.splitlines() if line.startswith("| 1 | mc-hrnet-am |"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[2:9] == ["1.65", "0.59", "256x192", "1.54", "0.64", f"{1.65 / 28.5:.3f} / {0.59 / 15.3:.3f}",
+                          f"{1.54 / 28.52:.3f} / {0.64 / 15.30:.3f}"]
+    assert (tmp_path / "keypoints2d__model-complexity.csv").is_file()
+    assert any("| ekf ← aistpp-sim |" in line and "real; pre-trained on synthetic" in line
+               for line in text.splitlines())

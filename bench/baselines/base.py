@@ -18,10 +18,15 @@ class Method:
     """Base class. Subclasses set ``name``, ``version``, ``tasks`` and a ``Config`` dataclass.
 
     - ``fit(train, task)`` learns from training episodes (a no-op for filters).
+    - ``pretrain(episodes, task)`` learns from another dataset first (``bench run --pretrain-on``); by default
+      it is ``fit``. Methods whose ``fit`` then continues from the pre-trained weights (fine-tuning) set
+      ``fine_tunes = True``; for the others a cell may pre-train only where the tested split has no training
+      side (train on one dataset, test on another).
     - ``predict(episodes)`` returns one :class:`Prediction` per episode, in order.
     - ``latency_step(episode)`` returns a zero-argument callable doing one real-time update at batch 1, so the
       runner can time it; ``None`` where the method has no on-line step.
-    - ``torch_model()`` returns ``(module, input_shape)`` for params/FLOPs, or ``None``.
+    - ``torch_model()`` returns ``(module, input_shape)`` for params/FLOPs, or ``None``; ``paper_model()`` the
+      same for the paper's full config (measured into the record as ``params_paper_config@HxW`` / ``flops_...``).
     Bump ``version`` whenever a change alters what the method outputs: it is part of the store's cell key.
     """
 
@@ -29,6 +34,7 @@ class Method:
     version: ClassVar[str] = "1"
     tasks: ClassVar[tuple[str, ...]] = ()
     Config: ClassVar[type] = type(None)
+    fine_tunes: ClassVar[bool] = False
 
     def __init__(self, config: Any = None, *, seed: int = 0):
         if config is None:
@@ -39,6 +45,10 @@ class Method:
     def fit(self, train: Sequence[Episode], task: str) -> None:
         """Learn from ``train``. Filters and references need nothing."""
 
+    def pretrain(self, episodes: Sequence[Episode], task: str) -> None:
+        """Learn from another dataset's episodes before ``fit`` (paper 001 pre-trains on AIST++)."""
+        self.fit(episodes, task)
+
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         raise NotImplementedError
 
@@ -46,6 +56,11 @@ class Method:
         return None
 
     def torch_model(self) -> tuple[Any, Any] | None:
+        return None
+
+    def paper_model(self) -> tuple[Any, Any] | None:
+        """``(module, input_shape)`` of the paper's full config at the paper's input size, untrained, so a run
+        record can store its params/FLOPs beside the paper's claims whatever config the run trained; or None."""
         return None
 
     def save(self, path: Path) -> None:

@@ -39,8 +39,8 @@ import numpy as np
 from bench.baselines.base import Method
 from bench.datasets.frames import iter_frames
 from bench.errors import ConfigError, MethodError
-from bench.skeletons import BLAZEPOSE33
-from bench.types import Episode, Prediction, Skeleton
+from bench.skeletons import BLAZEPOSE33, coco17_to_layout
+from bench.types import Episode, Prediction
 
 __all__ = ["BlazePose", "BlazePoseConfig", "crop_square", "to_layout"]
 
@@ -134,20 +134,7 @@ def crop_square(img: np.ndarray, box: np.ndarray, margin: float, size: int) -> t
     return cv2.resize(patch, (size, size), interpolation=interp), float(x0), float(y0), float(side_px)
 
 
-def to_layout(coco: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """``coco (..., 17, 3)`` (x, y, score) in ``skeleton``'s joint order; joints without a COCO counterpart get
-    NaN x, y and score 0."""
-    if skeleton.name == "coco17":
-        return coco.copy()
-    if "coco17" not in skeleton.maps:
-        raise ConfigError(f"blazepose predicts COCO-17 joints; layout {skeleton.name!r} has no map to coco17 "
-                          f"(maps: {', '.join(skeleton.maps) or 'none'})")
-    out = np.full(coco.shape[:-2] + (skeleton.num_joints, 3), np.nan)
-    out[..., 2] = 0.0
-    for k, li in enumerate(skeleton.maps["coco17"]):   # li: index in the layout of COCO joint k
-        if li >= 0:
-            out[..., li, :] = coco[..., k, :]
-    return out
+to_layout = coco17_to_layout   # kept under its old name
 
 
 class BlazePose(Method):

@@ -75,8 +75,10 @@ class CAD60Skeleton:
 
 # -- labels -----------------------------------------------------------------------------------------------------
 
-def read_activity_labels(path: Path, *, strict: bool = True) -> list[tuple[str, str]]:
-    """``activityLabel.txt`` → ``[(id, activity), ...]`` in file order.
+def read_activity_labels(path: Path, *, strict: bool = True,
+                         vocabulary: Sequence[str] = LABELS) -> list[tuple[str, str]]:
+    """``activityLabel.txt`` → ``[(id, activity), ...]`` in file order; an activity outside ``vocabulary``
+    (CAD-60's 14 names by default; other sets in this format pass theirs) is an error naming the line.
 
     ``strict`` is the official reader's format: ``<10-digit id>,<activity>,`` per line and a final ``END``
     line (lines after it are ignored, as the reader stops there). ``strict=False`` is for the shipped sample's
@@ -110,8 +112,8 @@ def read_activity_labels(path: Path, *, strict: bool = True) -> list[tuple[str, 
             raise DatasetError(f"expected {expected}, found {line!r}", path=path, line=lineno)
         if not _ID.match(seq):
             raise DatasetError(f"expected a sequence id of exactly 10 digits, found {seq!r}", path=path, line=lineno)
-        if activity not in LABELS:
-            raise DatasetError(f"unknown activity {activity!r}; expected one of: {', '.join(LABELS)}",
+        if activity not in vocabulary:
+            raise DatasetError(f"unknown activity {activity!r}; expected one of: {', '.join(vocabulary)}",
                                path=path, line=lineno)
         if seq in seen:
             raise DatasetError(f"sequence id {seq} listed twice (first on line {seen[seq]})", path=path, line=lineno)
@@ -234,6 +236,12 @@ class CAD60Dataset(Dataset):
 
     name = "cad60"
     description = "CAD-60 Kinect skeletons of 12 daily activities + still/random (15 joints, 30 fps, mm -> m)"
+    vocabulary: tuple[str, ...] = LABELS        # every name a label file may hold
+    activities: tuple[str, ...] = ACTIVITIES    # what classes="activities" keeps
+
+    def _labels(self, activity: str) -> dict[str, str]:
+        """An episode's labels from its activity name (subclasses add their own)."""
+        return {"action": activity}
 
     def __init__(self, root=None, *, classes: Literal["all", "activities"] = "all"):
         super().__init__(root)
@@ -263,11 +271,12 @@ class CAD60Dataset(Dataset):
             if not label_path.is_file():
                 raise DatasetError("missing label file: expected activityLabel.txt in every person folder",
                                    path=label_path)
-            for seq, activity in read_activity_labels(self._read(label_path), strict=strict):
+            for seq, activity in read_activity_labels(self._read(label_path), strict=strict,
+                                                      vocabulary=self.vocabulary):
                 if seq in owner:
                     raise DatasetError(f"sequence id {seq} is also listed in {owner[seq]}", path=label_path)
                 owner[seq] = label_path
-                if self.classes == "activities" and activity not in ACTIVITIES:
+                if self.classes == "activities" and activity not in self.activities:
                     continue
                 skel_path = folder / f"{seq}.txt"
                 meta: dict[str, object] = {"sequence_id": seq, "label_file": label_path.name,
@@ -286,7 +295,7 @@ class CAD60Dataset(Dataset):
                 img_dir = folder / seq
                 episodes.append(Episode(
                     id=seq, dataset=self.name, subject=subject, fps=FPS, skeleton=CAD60,
-                    labels={"action": activity}, joints3d=joints, confidence=conf,
+                    labels=self._labels(activity), joints3d=joints, confidence=conf,
                     frames=_image_reader(img_dir) if img_dir.is_dir() else None, meta=meta,
                 ))
         return episodes
@@ -328,8 +337,10 @@ def _format_lines(ep: Episode) -> str:
     return buf.getvalue()
 
 
-def write(episodes: Sequence[Episode], root: Path, **options: object) -> None:
-    """Write CAD60-layout episodes as ``data<k>/activityLabel.txt`` and ``data<k>/<id>.txt`` under ``root``.
+def write(episodes: Sequence[Episode], root: Path, *, vocabulary: Sequence[str] = LABELS,
+          **options: object) -> None:
+    """Write CAD60-layout episodes as ``data<k>/activityLabel.txt`` and ``data<k>/<id>.txt`` under ``root``;
+    each episode's ``labels["action"]`` must be in ``vocabulary`` (CAD-60's names by default).
 
     Subjects named ``Person<k>`` go to ``data<k>``; any others are numbered in sorted order. Ids that are not
     10 digits (``meta["sequence_id"]`` is tried first) are replaced by a running 10-digit number. Orientations
@@ -352,8 +363,9 @@ def write(episodes: Sequence[Episode], root: Path, **options: object) -> None:
         if ep.skeleton.name != CAD60.name or ep.joints3d is None or ep.joints3d.shape[1:] != (N_JOINTS, 3):
             raise DatasetError(f"episode {ep.id!r}: expected joints3d (T, 15, 3) in the cad60 layout")
         activity = ep.labels.get("action", "")
-        if activity not in LABELS:
-            raise DatasetError(f"episode {ep.id!r}: unknown activity {activity!r}; expected one of {', '.join(LABELS)}")
+        if activity not in vocabulary:
+            raise DatasetError(f"episode {ep.id!r}: unknown activity {activity!r}; expected one of "
+                               f"{', '.join(vocabulary)}")
         seq = str(ep.meta.get("sequence_id", ep.id))
         while not _ID.match(seq) or seq in used:
             counter += 1

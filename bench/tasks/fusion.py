@@ -14,9 +14,9 @@ from bench.datasets.synthetic.sensors import SmartphoneFullBody, VRUpperBody
 from bench.errors import ConfigError, MethodError, MetricError
 from bench.metrics.bootstrap import bootstrap_mean_ci
 from bench.metrics.pose3d import per_joint_errors
-from bench.skeletons import root_relative
+from bench.skeletons import retarget, root_relative
 from bench.tasks import TASKS
-from bench.types import Episode, MetricValue, Prediction
+from bench.types import Episode, MetricValue, Prediction, Skeleton
 
 __all__ = ["FusionProtocol", "FusionTask"]
 
@@ -61,6 +61,18 @@ class FusionTask:
         blob = json.dumps({"task": "fusion", "v": 1, "fps": p.fps, "delays": p.delays, "upper": asdict(p.upper),
                            "full": asdict(p.full)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+    def adapt_layout(self, episodes: Sequence[Episode], target: Skeleton) -> list[Episode]:
+        """Episodes of another joint layout as ``target`` (pre-training on AIST++ for the D-LSAM set, paper 001
+        4.2): the ground truth is retargeted (:func:`bench.skeletons.retarget`); recorded streams and per-joint
+        confidences are dropped, so :meth:`prepare` simulates the streams in the target layout."""
+        out = []
+        for ep in episodes:
+            if ep.joints3d is None:
+                raise ConfigError(f"episode {ep.id!r} of {ep.dataset} has no joints3d to retarget")
+            out.append(replace(ep, skeleton=target, joints3d=retarget(ep.joints3d, ep.skeleton, target), streams=(),
+                               confidence=None, joints2d=None, meta={**ep.meta, "retargeted_from": ep.skeleton.name}))
+        return out
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
         """One episode per (sequence, delay), resampled to the protocol rate, with 'upper' and 'full' streams.

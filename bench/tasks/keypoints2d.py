@@ -40,6 +40,12 @@ motion blur (a directional line kernel, length a fraction of the person size, se
 ``Episode.frames`` (ids ``<id>@blur``, ``<id>@occlusion``; targets unchanged). The drop metrics are clean minus
 perturbed, in the headline metric's unit (AP as a fraction, PCKh in percentage points), on the same episodes.
 
+**Per tempo** (paper 000 Table 3 reports slow- and fast-paced dance separately): where the scored episodes carry
+more than one value of ``labels["tempo"]`` (the dance sets), the clean :data:`GROUP_METRICS` are also reported
+per tempo as ``<metric>[<tempo>]`` (``oks_ap[slow]``, ``kp_f[fast]``, ...), each computed over that tempo's
+episodes only: a COCO evaluation over their images alone, the ratios pooled over their persons, ``n`` their count
+and the bootstrap drawn within the subset. Episodes without the label are in no group; one tempo gives none.
+
 All values carry seeded bootstrap 95% CIs over episodes (images for still-image sets, videos for clips), the
 drops paired (the same resampled episodes clean and perturbed). A missing prediction is a miss, not an error.
 """
@@ -72,6 +78,7 @@ from bench.tasks import TASKS
 from bench.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = [
+    "GROUP_METRICS",
     "KEYPOINTS2D_METRICS",
     "PERTURBATIONS",
     "Keypoints2DProtocol",
@@ -83,6 +90,8 @@ __all__ = [
 
 _OKS_FIELDS = ("AP", "AP50", "AP75", "APm", "APl", "AR", "AR50", "AR75", "ARm", "ARl")
 PERTURBATIONS = ("blur", "occlusion")
+# the clean metrics also reported per tempo (``oks_ap[slow]``, ...) where the episodes have several tempos
+GROUP_METRICS = ("oks_ap", "pckh@0.5", "kp_accuracy", "kp_recall", "kp_f")
 
 # The metrics this task emits, primary first, as declared in bench.tasks.TASKS.
 KEYPOINTS2D_METRICS: tuple[MetricSpec, ...] = tuple(TASKS["keypoints2d"].metrics)
@@ -297,6 +306,16 @@ class _Unit:
     pred: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))   # (S, J, 3) at the slots
 
 
+def _tempo_groups(clean: Sequence[Episode]) -> dict[str, np.ndarray]:
+    """``{tempo: indices into clean}`` by ``labels["tempo"]``, sorted by tempo; empty unless the episodes carry
+    more than one tempo (episodes without the label are in no group)."""
+    tempos = [str(ep.labels["tempo"]) if "tempo" in ep.labels else None for ep in clean]
+    names = sorted({t for t in tempos if t is not None})
+    if len(names) < 2:
+        return {}
+    return {g: np.flatnonzero([t == g for t in tempos]) for g in names}
+
+
 def _scored_frames(ep: Episode) -> np.ndarray:
     t_n = ep.num_frames
     lab = ep.meta.get("labelled") if hasattr(ep.meta, "get") else None
@@ -430,8 +449,9 @@ class Keypoints2DTask:
         self.protocol = protocol or Keypoints2DProtocol()
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "keypoints2d", "v": 1, "metrics": list(_SPECS), **asdict(self.protocol)},
-                          sort_keys=True, default=str)
+        # v2: per-tempo values of GROUP_METRICS (``oks_ap[slow]``, ...) where the episodes have several tempos
+        blob = json.dumps({"task": "keypoints2d", "v": 2, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
+                           **asdict(self.protocol)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
     def inputs_hash(self) -> str:
@@ -463,7 +483,8 @@ class Keypoints2DTask:
     # ----------------------------------------------------------------------------------------------- scoring
 
     def _conditions(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]):
-        """(source ids, layout, {condition: [unit per source id]}) of the episodes with scored frames."""
+        """(source ids, their clean episodes, {condition: [unit per source id]}) of the episodes with scored
+        frames."""
         by_id = {p.episode_id: p for p in predictions}
         clean = [ep for ep in episodes if "perturbation" not in ep.labels and len(_scored_frames(ep))]
         if not clean:
@@ -483,7 +504,7 @@ class Keypoints2DTask:
             eps = pert.get(kind, {})
             if all(i in eps for i in ids):  # a partial set (e.g. --limit before prepare) has no paired drop
                 conds[kind] = [_with_predictions(gt[i], eps[i], by_id.get(eps[i].id)) for i in ids]
-        return ids, clean[0], conds
+        return ids, clean, conds
 
     def _oks(self, units: list[_Unit], idx: np.ndarray, sigmas: np.ndarray, use_area: bool) -> np.ndarray:
         """The ten COCO numbers ``(10,)`` (-1 where undefined) over the units ``idx`` (repeats allowed)."""
@@ -556,7 +577,8 @@ class Keypoints2DTask:
 
     def _evaluate(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int,
                   resample: bool = True):
-        ids, first, conds = self._conditions(episodes, predictions)
+        ids, clean_eps, conds = self._conditions(episodes, predictions)
+        first = clean_eps[0]
         p = self.protocol
         sk = first.skeleton
         n_u = len(ids)
@@ -580,35 +602,67 @@ class Keypoints2DTask:
             if resample:
                 r["ratio_draws"] = self._ratio_values(sums, draws)
             r["tables"] = tables
+            r["sums"] = sums
             out[c] = r
+        groups = {}
+        clean = out["none"]
+        for g, idx in _tempo_groups(clean_eps).items():
+            # the clean condition over the subset only: a COCO evaluation over that tempo's images, the ratios
+            # pooled over its episodes; resamples drawn within the subset (seeded by the group's name)
+            rng = np.random.default_rng([seed & 0xFFFFFFFF, zlib.crc32(f"tempo={g}".encode())])
+            g_draws = idx[rng.integers(0, len(idx), size=(p.bootstrap_resamples, len(idx)))]
+            g_oks_draws = idx[rng.integers(0, len(idx), size=(p.oks_bootstrap_resamples, len(idx)))]
+            r = {"n": len(idx), "ratio": self._ratio_values(clean["sums"], idx)}
+            if sigmas is not None:
+                r["oks"] = self._oks(clean_units, idx, sigmas, use_area)
+                if resample:
+                    st = np.stack([self._oks(clean_units, row, sigmas, use_area) for row in g_oks_draws])
+                    r["oks_draws"] = np.where(st > -1, st, np.nan)
+            if resample:
+                r["ratio_draws"] = self._ratio_values(clean["sums"], g_draws)
+            groups[g] = r
         head_src = sorted({u.head_source for u in clean_units if u.head_source})
-        return ids, first, out, use_area, head_src
+        return ids, first, out, use_area, head_src, groups
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
-        ids, first, res, use_area, head_src = self._evaluate(episodes, predictions, seed)
+        ids, first, res, use_area, head_src, groups = self._evaluate(episodes, predictions, seed)
         p = self.protocol
         n = len(ids)
         unit = "image" if all(ep.fps == 0 for ep in episodes if ep.id in set(ids)) else "video"  # fps 0: stills
         boxes = "top-down, ground-truth person boxes (MMPose log setting; detector boxes score lower)"
         oks_scale = ("OKS scale = annotated segment area" if use_area
                      else "OKS scale = 0.53 x GT box w x h (xtcocotools use_area=False: the set has no area)")
-        values: dict[str, tuple[float, np.ndarray, str]] = {}
+
+        def clean_values(r: dict[str, Any]) -> dict[str, tuple[float, np.ndarray, str]]:
+            """The clean-condition metrics of one evaluation ``r`` (all scored episodes, or one group's)."""
+            v: dict[str, tuple[float, np.ndarray, str]] = {}
+            if "oks" in r:
+                for i, f in enumerate(_OKS_FIELDS):
+                    if r["oks"][i] > -1:
+                        v[f"oks_{f.lower()}"] = (r["oks"][i], r["oks_draws"][:, i],
+                                                 f"{_SPECS[f'oks_{f.lower()}'].description}; {oks_scale}; {boxes}")
+            if np.isfinite(r["ratio"]["pckh@0.5"]):
+                v["pckh@0.5"] = (r["ratio"]["pckh@0.5"], r["ratio_draws"]["pckh@0.5"],
+                                 f"PCKh@0.5 (d < 0.5, MMPose), head size from {' and '.join(head_src)}; "
+                                 + ("MPII mean without pelvis/thorax" if first.skeleton.name == "mpii16"
+                                    else "all joints") + f"; count-weighted; {boxes}")
+            for name in ("kp_accuracy", "kp_recall", "kp_f"):
+                if np.isfinite(r["ratio"][name]):
+                    what = (f"PCK threshold {p.pck_thr:g} x GT box longer side (strict <), keypoint score >= "
+                            f"{p.kp_score_thr:g} emitted; pooled over labelled joints; {boxes}")
+                    v[name] = (r["ratio"][name], r["ratio_draws"][name], what)
+            return v
+
         clean = res["none"]
-        if "oks" in clean:
-            for i, f in enumerate(_OKS_FIELDS):
-                if clean["oks"][i] > -1:
-                    values[f"oks_{f.lower()}"] = (clean["oks"][i], clean["oks_draws"][:, i],
-                                                  f"{_SPECS[f'oks_{f.lower()}'].description}; {oks_scale}; {boxes}")
-        if np.isfinite(clean["ratio"]["pckh@0.5"]):
-            values["pckh@0.5"] = (clean["ratio"]["pckh@0.5"], clean["ratio_draws"]["pckh@0.5"],
-                                  f"PCKh@0.5 (d < 0.5, MMPose), head size from {' and '.join(head_src)}; "
-                                  + ("MPII mean without pelvis/thorax" if first.skeleton.name == "mpii16"
-                                     else "all joints") + f"; count-weighted; {boxes}")
-        for name in ("kp_accuracy", "kp_recall", "kp_f"):
-            if np.isfinite(clean["ratio"][name]):
-                what = (f"PCK threshold {p.pck_thr:g} x GT box longer side (strict <), keypoint score >= "
-                        f"{p.kp_score_thr:g} emitted; pooled over labelled joints; {boxes}")
-                values[name] = (clean["ratio"][name], clean["ratio_draws"][name], what)
+        values = clean_values(clean)
+        counts = dict.fromkeys(values, n)
+        for g, r in groups.items():
+            subset = (f"tempo subset: the {r['n']} of {n} {unit}s with labels['tempo'] == {g!r} (metric computed "
+                      f"over that subset only; resampled within it)")
+            for name, (value, stats, proto) in clean_values(r).items():
+                if name in GROUP_METRICS:
+                    values[f"{name}[{g}]"] = (value, stats, f"{proto}; {subset}")
+                    counts[f"{name}[{g}]"] = r["n"]
         for kind in p.perturbations:
             if kind not in res:
                 continue
@@ -621,26 +675,32 @@ class Keypoints2DTask:
                 values[f"oks_ap_{kind}_drop"] = (clean["oks"][0] - pr["oks"][0],
                                                  clean["oks_draws"][:, 0] - pr["oks_draws"][:, 0],
                                                  f"{what}; paired resamples; {boxes}")
+                counts[f"oks_ap_{kind}_drop"] = n
             if "pckh@0.5" in values:
                 values[f"pckh_{kind}_drop"] = (clean["ratio"]["pckh@0.5"] - pr["ratio"]["pckh@0.5"],
                                                clean["ratio_draws"]["pckh@0.5"] - pr["ratio_draws"]["pckh@0.5"],
                                                f"{what}; paired resamples; {boxes}")
+                counts[f"pckh_{kind}_drop"] = n
         out = []
         for spec in KEYPOINTS2D_METRICS:
-            if spec.name not in values:
-                continue
-            value, stats, proto = values[spec.name]
-            stats = np.asarray(stats, dtype=np.float64)
-            stats = stats[np.isfinite(stats)]             # resamples where the metric is undefined are left out
-            lo, hi = ((float(np.quantile(stats, 0.025)), float(np.quantile(stats, 0.975))) if stats.size
-                      else (None, None))
-            out.append(MetricValue(spec.name, float(value), spec.direction, spec.unit, n=n, ci_low=lo, ci_high=hi,
-                                   unit_of_analysis=unit, protocol=f"{spec.description}; {proto}"))
+            # each declared metric, then its per-tempo values (``oks_ap[fast]``, ``oks_ap[slow]``), as fusion orders
+            # its per-category ones
+            for name in (spec.name, *(f"{spec.name}[{g}]" for g in groups)):
+                if name not in values:
+                    continue
+                value, stats, proto = values[name]
+                stats = np.asarray(stats, dtype=np.float64)
+                stats = stats[np.isfinite(stats)]         # resamples where the metric is undefined are left out
+                lo, hi = ((float(np.quantile(stats, 0.025)), float(np.quantile(stats, 0.975))) if stats.size
+                          else (None, None))
+                out.append(MetricValue(name, float(value), spec.direction, spec.unit, n=counts[name], ci_low=lo,
+                                       ci_high=hi, unit_of_analysis=unit, protocol=f"{spec.description}; {proto}"))
         return out
 
     def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
-        """Per condition: the ten COCO numbers (-1 undefined), per-joint PCKh, the ratio metrics; the protocol."""
-        _, first, res, use_area, head_src = self._evaluate(episodes, predictions, 0, resample=False)
+        """Per condition: the ten COCO numbers (-1 undefined), per-joint PCKh, the ratio metrics; the same clean
+        numbers per tempo where the episodes have several; the protocol."""
+        _, first, res, use_area, head_src, groups = self._evaluate(episodes, predictions, 0, resample=False)
         conditions = {}
         for c, r in res.items():
             entry: dict[str, Any] = {k: v for k, v in r["ratio"].items()}
@@ -648,6 +708,8 @@ class Keypoints2DTask:
                 entry["oks"] = dict(zip(_OKS_FIELDS, r["oks"]))
             entry.update(r["tables"])
             conditions["clean" if c == "none" else c] = entry
+        tempo = {g: {"n": r["n"], **r["ratio"], **({"oks": dict(zip(_OKS_FIELDS, r["oks"]))} if "oks" in r else {})}
+                 for g, r in groups.items()}
         return _json_safe({"layout": first.skeleton.name, "joints": list(first.skeleton.joints),
                            "oks_use_area": use_area, "head_size": head_src, "conditions": conditions,
-                           "protocol": asdict(self.protocol)})
+                           **({"clean_by_tempo": tempo} if tempo else {}), "protocol": asdict(self.protocol)})

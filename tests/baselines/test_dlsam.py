@@ -167,3 +167,46 @@ def test_beats_mean_pose(fitted, episodes):
     ref = np.linalg.norm(mean_pose - truth, axis=-1).mean()
     pred = root_relative(fitted["dlsam-m4"].predict([ep])[0].joints3d, ep.skeleton)[30:]
     assert np.linalg.norm(pred - truth, axis=-1).mean() < ref
+
+
+def test_fine_tuning_starts_from_the_pretrained_weights(episodes, cache, monkeypatch):
+    """``pretrain`` then ``fit`` (paper 001 4.2): stages 1-2 continue from the pre-trained weights, cached under
+    keys of their own; a second run loads every stage and predicts the same."""
+    from bench.baselines.dlsam import training
+    from bench.baselines.dlsam.method import DLSAM
+
+    seen: list[tuple[str, object]] = []
+    for stage, fn in (("wae", training.train_wae), ("ts", training.train_time_stepping)):
+        def spy(*a, init=None, _fn=fn, _stage=stage, **k):
+            seen.append((_stage, init))
+            return _fn(*a, init=init, **k)
+        monkeypatch.setattr(training, f"train_{'wae' if stage == 'wae' else 'time_stepping'}", spy)
+    train, test = episodes
+    m = DLSAM(DLSAMConfig(**TOY, **TOY_ASSIM), seed=0)
+    m.pretrain(train, "fusion")
+    pre = {k: {n: t.clone() for n, t in v.items()} for k, v in m._pretrained["states"].items()}
+    m.fit(train, "fusion")
+    assert [s for s, _ in seen] == ["wae", "ts", "wae", "ts"] and seen[0][1] is None and seen[1][1] is None
+    for (stage, init) in seen[2:]:                                          # fine-tuning got the pre-trained weights
+        assert set(init) == set(pre[stage]) and all(torch.equal(init[n], pre[stage][n]) for n in init)
+    assert len(m.history["pretrain_wae"]) == len(m.history["wae"])
+    (pred,) = m.predict(test[:1])
+    assert pred.joints3d.shape == test[0].joints3d.shape and np.isfinite(pred.joints3d[30:]).all()
+    again = DLSAM(DLSAMConfig(**TOY, **TOY_ASSIM), seed=0)
+    again.pretrain(train, "fusion")
+    again.fit(train, "fusion")
+    assert again.cache_hits == ["wae", "ts", "wae", "ts", "dlsam"] and len(seen) == 4
+    np.testing.assert_array_equal(again.predict(test[:1])[0].joints3d, pred.joints3d)
+
+
+def test_fine_tuning_refuses_another_skeleton(episodes, cache):
+    from bench.baselines.dlsam.method import DLSAMM4
+    from bench.registries import datasets
+    from bench.tasks.fusion import FusionTask
+
+    train, _ = episodes
+    m = DLSAMM4(DLSAMM4Config(**TOY, **TOY_ASSIM), seed=0)
+    m.pretrain(train, "fusion")
+    other = FusionTask().prepare(datasets.get("aistpp")().episodes(), 0)    # COCO-17, not retargeted
+    with pytest.raises(MethodError, match="pre-trained on 18 joints"):
+        m.fit(other, "fusion")

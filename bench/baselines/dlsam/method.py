@@ -166,47 +166,79 @@ class _LatentFusion(Method):
         self._meta: dict[str, Any] = {}
         self.history: dict[str, list[float]] = {}     # loss per optimisation step, per stage
         self.cache_hits: list[str] = []               # stages loaded from the checkpoint cache in the last fit
+        self._pretrained: dict[str, Any] | None = None  # stage 1-2 weights from pretrain(), fine-tuned by fit()
 
     # -- training ----------------------------------------------------------------------------------------------
+    fine_tunes = True
+
+    def pretrain(self, episodes: Sequence[Episode], task: str) -> None:
+        """Paper 001 4.2: the WAE and latent time-stepping are pre-trained on AIST++ ground truth; ``fit`` then
+        fine-tunes both from these weights on the target set and trains the assimilation stage there."""
+        if task not in self.tasks:
+            raise ConfigError(f"{self.name} supports task 'fusion', got {task!r}")
+        cfg = self.config
+        data = _TrainingData(episodes, cfg.context, cfg.horizon, cfg.stride, streams=False)
+        self.cache_hits = []
+        with _deterministic(cfg.threads):
+            nets, key, history, _ = self._stages(data, None)
+        self._pretrained = {"states": {k: v.state_dict() for k, v in nets.items()}, "key": key,
+                            "joints": data.joints, "root": list(data.root), "history": history}
+
     def fit(self, train: Sequence[Episode], task: str) -> None:
         if task not in self.tasks:
             raise ConfigError(f"{self.name} supports task 'fusion', got {task!r}")
+        cfg = self.config
+        data = _TrainingData(train, cfg.context, cfg.horizon, cfg.stride, self._needs_streams)
+        pre = self._pretrained
+        if pre is not None and (pre["joints"] != data.joints or tuple(pre["root"]) != data.root):
+            raise MethodError(f"{self.name}: pre-trained on {pre['joints']} joints with root {tuple(pre['root'])}, "
+                              f"the training episodes have {data.joints} with root {data.root}")
+        self._meta = {"joints": data.joints, "root": list(data.root), "upper_index": list(data.upper_index),
+                      "up": data.up}
+        if pre is None:
+            self.cache_hits = []
+        with _deterministic(cfg.threads):
+            nets, ts_key, history, rmse = self._stages(data, pre)
+            self._meta["recon_rmse"] = rmse
+            self.history = {**({f"pretrain_{k}": v for k, v in pre["history"].items()} if pre else {}), **history}
+            self._fit_final(nets, data, _key(self.name, self.version, self.config_dict(), ts_key, data.hash,
+                                             self.seed))
+        self._nets = nets
+
+    def _stages(self, data: _TrainingData, init: dict | None) -> tuple[dict[str, Any], str, dict, float]:
+        """Stages 1 (WAE) and 2 (time-stepping, where the method has it), cached; from ``init``'s weights when
+        given (fine-tuning after :meth:`pretrain`). Returns the nets, stage 2's cache key, the loss histories and
+        the WAE's reconstruction RMSE on ``data``."""
         import torch
 
         from bench.baselines.dlsam import training
 
         cfg = self.config
-        data = _TrainingData(train, cfg.context, cfg.horizon, cfg.stride, self._needs_streams)
-        self._meta = {"joints": data.joints, "root": list(data.root), "upper_index": list(data.upper_index),
-                      "up": data.up}
-        self.cache_hits = []
-        with _deterministic(cfg.threads):
-            wae_key = _key("wae", _sub(cfg, _WAE_FIELDS), data.hash, self.seed)
+        start = init["states"] if init else {}
+        after = (init["key"],) if init else ()   # without pre-training the keys are those of a plain fit
+        wae_key = _key("wae", _sub(cfg, _WAE_FIELDS), data.hash, self.seed, *after)
 
-            def train_wae():
-                wae, hist = training.train_wae(data.poses, cfg, data.up, self.seed)
-                with torch.no_grad():
-                    x = torch.from_numpy(data.poses)
-                    rmse = float((wae.decode(wae.encode(x)) - x).pow(2).mean().sqrt())
-                return {"state": wae.state_dict(), "history": hist, "recon_rmse": rmse}
+        def train_wae():
+            wae, hist = training.train_wae(data.poses, cfg, data.up, self.seed, init=start.get("wae"))
+            with torch.no_grad():
+                x = torch.from_numpy(data.poses)
+                rmse = float((wae.decode(wae.encode(x)) - x).pow(2).mean().sqrt())
+            return {"state": wae.state_dict(), "history": hist, "recon_rmse": rmse}
 
-            ck = self._cached("wae", wae_key, train_wae)
-            self._meta["recon_rmse"] = ck["recon_rmse"]
-            self.history = {"wae": ck["history"]}
-            nets = {"wae": self._build_wae(ck["state"])}
-            ts_key = _key("ts", wae_key, _sub(cfg, _TS_FIELDS), self.seed)
-            if self._needs_ts:
-                def train_ts():
-                    ts, hist = training.train_time_stepping(nets["wae"], data.past, data.future, cfg, data.up,
-                                                            self.seed + 10)
-                    return {"state": ts.state_dict(), "history": hist}
+        ck = self._cached("wae", wae_key, train_wae)
+        history, rmse = {"wae": ck["history"]}, float(ck["recon_rmse"])
+        nets = {"wae": self._build_wae(ck["state"], data.joints)}
+        ts_key = _key("ts", wae_key, _sub(cfg, _TS_FIELDS), self.seed)
+        if self._needs_ts:
+            def train_ts():
+                ts, hist = training.train_time_stepping(nets["wae"], data.past, data.future, cfg, data.up,
+                                                        self.seed + 10, init=start.get("ts"))
+                return {"state": ts.state_dict(), "history": hist}
 
-                ck = self._cached("ts", ts_key, train_ts)
-                self.history["ts"] = ck["history"]
-                nets["ts"] = self._build_ts(ck["state"])
-            self._fit_final(nets, data, _key(self.name, self.version, self.config_dict(), ts_key, data.hash,
-                                             self.seed))
-        self._nets = nets
+            ck = self._cached("ts", ts_key, train_ts)
+            history["ts"] = ck["history"]
+            nets["ts"] = self._build_ts(ck["state"])
+        return nets, ts_key, history, rmse
 
     def _fit_final(self, nets: dict[str, Any], data: _TrainingData, key: str) -> None:
         """Stage 3 for the methods with an assimilation module."""
@@ -241,12 +273,12 @@ class _LatentFusion(Method):
         return ck
 
     # -- networks ----------------------------------------------------------------------------------------------
-    def _build_wae(self, state: dict | None = None):
+    def _build_wae(self, state: dict | None = None, joints: int | None = None):
         import torch
 
         from bench.baselines.dlsam.wae import WAE
 
-        c, j = self.config, self._meta["joints"]
+        c, j = self.config, joints if joints is not None else self._meta["joints"]
         wae = WAE(j, c.latent, c.wae_encoder, c.wae_decoder, c.dropout, torch.zeros(j, 3), torch.ones(j, 3))
         if state is not None:
             wae.load_state_dict(state)

@@ -72,12 +72,15 @@ def _run(params: list, loss_of: Callable[[np.ndarray], torch.Tensor], rng: np.ra
     return history
 
 
-def train_wae(poses: np.ndarray, cfg, up: int, seed: int) -> tuple[WAE, list[float]]:
-    """Stage 1 on root-centred truth poses ``(N, J, 3)`` metres."""
+def train_wae(poses: np.ndarray, cfg, up: int, seed: int, init: dict | None = None) -> tuple[WAE, list[float]]:
+    """Stage 1 on root-centred truth poses ``(N, J, 3)`` metres; from ``init`` (a state dict, with its
+    normalisation) when fine-tuning a pre-trained WAE."""
     torch.manual_seed(seed)
     mean = torch.as_tensor(poses.mean(0), dtype=torch.float32)
     std = torch.as_tensor(poses.std(0), dtype=torch.float32).clamp_min(1e-3)   # the root's zeros stay finite
     wae = WAE(poses.shape[1], cfg.latent, cfg.wae_encoder, cfg.wae_decoder, cfg.dropout, mean, std)
+    if init is not None:
+        wae.load_state_dict(init)
     rng, gen = np.random.default_rng([seed, 1]), torch.Generator().manual_seed(seed + 1)
     steps = _steps(len(poses), cfg.wae_batch, cfg.wae_steps, cfg.epochs)
 
@@ -93,10 +96,13 @@ def train_wae(poses: np.ndarray, cfg, up: int, seed: int) -> tuple[WAE, list[flo
 
 
 def train_time_stepping(wae: WAE, past: np.ndarray, future: np.ndarray, cfg, up: int,
-                        seed: int) -> tuple[TimeStepping, list[float]]:
-    """Stage 2 on truth windows ``past (N, C, J, 3)`` -> ``future (N, H, J, 3)``; the WAE stays frozen."""
+                        seed: int, init: dict | None = None) -> tuple[TimeStepping, list[float]]:
+    """Stage 2 on truth windows ``past (N, C, J, 3)`` -> ``future (N, H, J, 3)``; the WAE stays frozen. From
+    ``init`` (a state dict) when fine-tuning."""
     torch.manual_seed(seed)
     ts = TimeStepping(cfg.latent, cfg.dim, cfg.heads, cfg.blocks, cfg.context, cfg.horizon, cfg.flows, cfg.dropout)
+    if init is not None:
+        ts.load_state_dict(init)
     rng, gen = np.random.default_rng([seed, 2]), torch.Generator().manual_seed(seed + 2)
     steps = _steps(len(past), cfg.batch, cfg.ts_steps, cfg.epochs)
     for p in wae.parameters():

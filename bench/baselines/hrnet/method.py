@@ -25,6 +25,7 @@ from bench.baselines.common import load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.hrnet import train as T
 from bench.errors import ConfigError, MethodError
+from bench.skeletons import coco17_to_layout
 from bench.types import Episode, Prediction
 
 __all__ = ["HRNetW32Config", "HRNetW32Method", "MCHRNetAMConfig", "MCHRNetAMMethod"]
@@ -149,6 +150,7 @@ class _TopDownHeatmapMethod(Method):
         self.loaded_from_cache = False
         self.losses: list[float] = []  # training loss of every step
         self._net: Any = None
+        self._layout = "coco17"        # the joint layout the heatmaps were trained on
 
     def _build(self) -> Any:
         raise NotImplementedError
@@ -162,6 +164,10 @@ class _TopDownHeatmapMethod(Method):
         if bad:
             raise MethodError(f"{self.name}: expected {self.config.joints}-joint episodes (coco17), got "
                               f"{train[0].skeleton.num_joints} joints in {bad[:3]}")
+        layouts = {ep.skeleton.name for ep in train}
+        if len(layouts) > 1:
+            raise MethodError(f"{self.name}: training episodes mix joint layouts {sorted(layouts)}")
+        self._layout = layouts.pop()
         path = T.checkpoint_path(self.name, config_hash(self), T.training_fingerprint(train), self.seed)
         if self.use_cache and path.exists():
             self.load(path)
@@ -185,12 +191,21 @@ class _TopDownHeatmapMethod(Method):
             raise MethodError(f"{self.name}: predict called before fit (or load)")
 
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
-        """``joints2d (T, P, 17, 3)``: x, y pixels and the heatmap peak; ``scores (T, P)`` for every GT box."""
+        """``joints2d (T, P, J, 3)``: x, y pixels and the heatmap peak; ``scores (T, P)`` for every GT box.
+
+        Episodes of another layout than the training one (a model trained on COCO-17 dance tested on MPII)
+        get the trained joints through the layout's map to COCO-17; joints it has no counterpart for are NaN
+        with score 0, so they count as missed."""
         self._require_net()
         out = []
         with T.torch_context(self.config.threads):
             for ep in episodes:
                 j2d, scores = T.predict_episode(self._net, ep, self.config)
+                if ep.skeleton.name != self._layout:
+                    if self._layout != "coco17":
+                        raise MethodError(f"{self.name}: trained on layout {self._layout!r}, episode {ep.id!r} is "
+                                          f"{ep.skeleton.name!r}; only a COCO-17 model maps to other layouts")
+                    j2d = coco17_to_layout(j2d, ep.skeleton)
                 out.append(Prediction(episode_id=ep.id, joints2d=j2d, scores=scores))
         return out
 
@@ -224,17 +239,24 @@ class _TopDownHeatmapMethod(Method):
         net = self._net if self._net is not None else self._build().eval()
         return net, (1, 3, self.config.input_height, self.config.input_width)
 
+    def paper_model(self):
+        """The full config (paper 000 Table 1's network) at 256x192, untrained: its params and FLOPs."""
+        full = type(self)(self.Config.full(joints=self.config.joints), seed=self.seed)
+        return full._build().eval(), (1, 3, full.config.input_height, full.config.input_width)
+
     def save(self, path: Path) -> None:
         if self._net is None:
             raise MethodError(f"{self.name}: nothing to save before fit")
         save_checkpoint(path, {"config": self.config_dict(), "seed": self.seed, "version": self.version,
-                               "losses": list(self.losses), "state": self._net.state_dict()})
+                               "losses": list(self.losses), "state": self._net.state_dict(),
+                               "layout": self._layout})
 
     def load(self, path: Path) -> None:
         blob = load_checkpoint(path, self.name, self.version)
         self.config = config_from_dict(self.Config, blob["config"])
         self.seed = int(blob["seed"])
         self.losses = [float(v) for v in blob["losses"]]
+        self._layout = str(blob.get("layout", "coco17"))
         net = self._build()
         net.load_state_dict(blob["state"])
         self._net = net.eval()

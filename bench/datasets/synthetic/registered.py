@@ -17,7 +17,8 @@ __all__ = ["sim_class"]
 
 _ADAPTERS = {"kard": "bench.datasets.kard:KARD", "cad60": "bench.datasets.cad60:CAD60Dataset",
              "gestures": "bench.datasets.gestures:Gestures", "dance": "bench.datasets.dance:Dance",
-             "dlsam": "bench.datasets.dlsam:DLSAM", "aistpp": "bench.datasets.aistpp:AISTPP"}
+             "dlsam": "bench.datasets.dlsam:DLSAM", "aistpp": "bench.datasets.aistpp:AISTPP",
+             "service": "bench.datasets.service:ServiceRobot"}
 
 
 def sim_class(sim_name: str) -> type:
@@ -40,3 +41,4 @@ GesturesSim = sim_class("gestures-sim")
 DanceSim = sim_class("dance-sim")
 DLSAMSim = sim_class("dlsam-sim")
 AISTPPSim = sim_class("aistpp-sim")
+ServiceSim = sim_class("service-sim")

@@ -6,6 +6,7 @@ The real adapter is what reads it back, so every benchmark runs offline on data 
 |----------|--------------------------------------------------|------------------------------------------------------|
 | kard     | KARD ``aAA_sSS_eNN_realworld.txt`` / ``_screen``  | Kinect-model joints in the sensor frame, mm          |
 | cad60    | CAD-60 ``dataN/<id>.txt`` + ``activityLabel.txt`` | Kinect-model joints in the sensor frame, mm          |
+| service  | the same CAD-60 files, paper 003's 7 activities   | Kinect-model joints in the sensor frame, mm          |
 | gestures | labels.csv + mocap/*.npz + videos/*.mp4          | clean mocap joints and angles, rendered RGB video    |
 | dance    | COCO-keypoint JSON + videos/*.mp4                | exact 2D keypoints of the rendered dancers           |
 | dlsam    | ``motion_<category>(<k>).pkl``                    | truth, headset upper body, delayed phone full body   |
@@ -120,6 +121,18 @@ def _cad60(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None
     _write_truth(out, renamed)
 
 
+def _service(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    from bench.datasets import service
+    from bench.datasets.synthetic.simulate import simulate_episodes
+
+    eps = simulate_episodes("service", subjects=subjects, reps=reps, seed=seed, classes=classes)
+    # 10-digit sequence ids chosen here, so the writer keeps them and the truth sidecar can use them
+    eps = [replace(_in_sensor_frame(e), id=f"{i + 1:010d}", subject=f"Person{int(e.subject[1:])}",
+                   meta={**e.meta, "sequence_id": f"{i + 1:010d}"}) for i, e in enumerate(eps)]
+    service.write(eps, out)
+    _write_truth(out, eps)
+
+
 def _gestures(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
     from bench.datasets import gestures
     from bench.datasets.synthetic.render import write_video
@@ -193,6 +206,7 @@ def _aistpp(out: Path, subjects: int, reps: int, seed: int, classes=None) -> Non
 
 SYNTH: dict[str, Callable[..., None]] = {
     "kard": _kard, "cad60": _cad60, "gestures": _gestures, "dance": _dance, "dlsam": _dlsam, "aistpp": _aistpp,
+    "service": _service,
 }
 
 
@@ -200,8 +214,11 @@ def synth(name: str, out: Path, *, subjects: int, reps: int, seed: int,
           classes: Sequence[str] | None = None) -> Path:
     """Write simulated dataset ``name`` to ``out`` (which must not exist or be empty), atomically.
 
-    ``classes`` restricts the simulated classes (default: all of the dataset's).
+    ``classes`` restricts the simulated classes (default: all of the dataset's). A registered simulated set's
+    name (``service-sim``) writes its source format with the sizes given here.
     """
+    if name not in SYNTH and name in SIM_DATASETS:
+        name = SIM_DATASETS[name][0]
     if name not in SYNTH:
         raise ConfigError(f"no simulator for {name!r}; choose one of {', '.join(SYNTH)}")
     if subjects < 1 or reps < 1:
@@ -233,6 +250,8 @@ SIM_DATASETS: dict[str, tuple[str, dict[str, int]]] = {
     "dance-sim": ("dance", {"subjects": 4, "reps": 1, "seed": 0}),
     "dlsam-sim": ("dlsam", {"subjects": 4, "reps": 1, "seed": 0}),
     "aistpp-sim": ("aistpp", {"subjects": 6, "reps": 2, "seed": 0}),
+    # paper 003's own set: four persons; 3 takes each of the 7 classes (its size is not published)
+    "service-sim": ("service", {"subjects": 4, "reps": 3, "seed": 0}),
 }
 
 
