@@ -38,12 +38,12 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pre
     *((m, d, "action", "random-75-25") for d in ("cad60-sim", "kard-sim", "service-sim") for m in ACTION_SKELETON),
     *((m, d, "joint-angles", "loso") for d in ("gestures-sim", "kard-sim") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
-    ("blazepose", "dance-sim", "keypoints2d", "test", 8),                  # 8 videos: ~43k crops in all
+    ("blazepose", "dance-sim", "keypoints2d", "random-80-20"),           # the learned models' 10 test videos
     # dense trajectories on the rendered elderly-gesture videos (paper 002 section 4)
     *((m, "gestures-sim", "action", "loso") for m in ("dt-bovw", "dt-vlad", "dt-fisher", "dt-bovw-bbox",
                                                        "dt-vlad-bbox", "dt-fisher-bbox")),
     # learned keypoint models: train on the simulated dance videos, test on held-out ones and on real images
-    *((m, "dance-sim", "keypoints2d", "random-80-20", 4) for m in ("mc-hrnet-am", "hrnet-w32")),
+    *((m, "dance-sim", "keypoints2d", "random-80-20") for m in ("mc-hrnet-am", "hrnet-w32")),   # 10 test videos
     # ... and the same models (their dance-sim training side) on the real COCO and MPII images
     *((m, d, "keypoints2d", None, None, "dance-sim:random-80-20") for m in ("mc-hrnet-am", "hrnet-w32")
       for d in ("coco", "mpii")),
