@@ -30,7 +30,7 @@ COVERAGE: tuple[tuple, ...] = (
     *(("blazepose", d, "keypoints2d", None) for d in ("coco", "mpii", "posetrack18")),   # real images
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
-FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pretrain]])
+FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pretrain[, preset]]])
     *((m, "kard-sim", "action", "loso") for m in ACTION_SKELETON),
     # paper 003's service-robot activities (Hello, Stop, Call, Pointing, Going, Coming, No Activity), and its
     # 75/25 protocol beside leave-one-subject-out on every skeleton set
@@ -38,6 +38,9 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pre
     *((m, d, "action", "random-75-25") for d in ("cad60-sim", "kard-sim", "service-sim") for m in ACTION_SKELETON),
     *((m, d, "joint-angles", "loso") for d in ("gestures-sim", "kard-sim") for m in ANGLES),
     *((m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),
+    # the simple tracker on real per-frame poses (paper 000's baseline: BlazePose or MC-HRNet-AM, OKS + Hungarian)
+    ("pose-tracker", "posetrack18", "tracking", "val", None, None, "blazepose"),
+    *(("pose-tracker", "dance-sim", "tracking", "random-80-20", None, None, p) for p in ("blazepose", "mc_hrnet_am")),
     ("blazepose", "dance-sim", "keypoints2d", "random-80-20"),           # the learned models' 10 test videos
     # dense trajectories on the rendered elderly-gesture videos (paper 002 section 4)
     *((m, "gestures-sim", "action", "loso") for m in ("dt-bovw", "dt-vlad", "dt-fisher", "dt-bovw-bbox",
@@ -54,7 +57,8 @@ FULL_ONLY: tuple[tuple, ...] = (   # (method, dataset, task, split[, limit[, pre
 
 def _cells(entries) -> tuple[Cell, ...]:
     return tuple(Cell(method=e[0], dataset=e[1], task=e[2], split=e[3], limit=e[4] if len(e) > 4 else None,
-                      pretrain=e[5] if len(e) > 5 else None) for e in entries)
+                      pretrain=e[5] if len(e) > 5 else None, preset=e[6] if len(e) > 6 else None)
+                 for e in entries)
 
 
 SUITES: dict[str, tuple[Cell, ...]] = {

@@ -205,7 +205,8 @@ class BlazePose(Method):
         return out
 
     def _predict_episode(self, ep: Episode, image_lm: Any) -> Prediction:
-        t_n = ep.num_frames
+        # the boxes give the frame count: a caller may hide the GT joints (the pose tracker does)
+        t_n = ep.boxes.shape[0] if ep.boxes is not None else ep.num_frames
         boxes = (np.asarray(ep.boxes, dtype=np.float64) if ep.boxes is not None else np.zeros((t_n, 0, 4)))
         p_n = boxes.shape[1]
         coco = np.full((t_n, p_n, 17, 3), np.nan)

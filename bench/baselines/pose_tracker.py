@@ -8,12 +8,15 @@ as the similarity and an optimal instead of greedy assignment (as the tracking t
 
 Pose sources (``Config.pose_source``):
 
-* ``"oracle-noisy"`` (default until a keypoints2d method is registered): the episode's ground-truth joints plus
-  seeded Gaussian noise (``noise`` x the person's keypoint-box diagonal, per coordinate), joints dropped with
+* ``"oracle-noisy"`` (the default: it needs no model, so the tracker can be measured on its own): the episode's
+  ground-truth joints plus seeded Gaussian noise (``noise`` x the person's keypoint-box diagonal, per
+  coordinate), joints dropped with
   ``joint_drop``, persons missed with ``person_miss``, and the persons of each frame shuffled so that no
   identity leaks through slot order. It is an oracle: leaderboard rows must say so (the config names it).
 * any registered method supporting task ``keypoints2d`` (e.g. ``"blazepose"``): run on the episode (frames plus
-  ground-truth person boxes, the keypoints2d inputs); its per-frame persons are linked here.
+  ground-truth person boxes, the keypoints2d inputs); its per-frame persons are linked here. A learned source
+  (``"mc-hrnet-am"``) is fitted on the cell's training episodes first. The presets ``--preset blazepose`` and
+  ``--preset mc_hrnet_am`` name the two sources paper 000's tracker brief asks for.
 """
 
 from __future__ import annotations
@@ -42,6 +45,16 @@ class PoseTrackerConfig:
     min_oks: float = 0.2           # link only pairs with OKS >= this
     max_age: int = 10              # frames a track survives without a match
     min_score: float = 0.0         # a source joint with score below this counts as missing
+
+    @classmethod
+    def blazepose(cls) -> "PoseTrackerConfig":
+        """Per-frame poses from MediaPipe BlazePose (the real pretrained model) in the GT person boxes."""
+        return cls(pose_source="blazepose")
+
+    @classmethod
+    def mc_hrnet_am(cls) -> "PoseTrackerConfig":
+        """Per-frame poses from MC-HRNet-AM (small config), trained on the cell's training videos."""
+        return cls(pose_source="mc-hrnet-am")
 
     def __post_init__(self) -> None:
         if not isinstance(self.pose_source, str) or not self.pose_source:

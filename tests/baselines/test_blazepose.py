@@ -138,3 +138,21 @@ def test_deterministic_and_latency_step(coco_run):
     step = BlazePose().latency_step(ep)
     coco, score = step()
     assert coco.shape == (17, 3) and np.isfinite(score)
+
+
+@needs_model
+def test_pose_tracker_on_blazepose_poses_with_the_gt_joints_hidden(coco_run):
+    """The tracker's BlazePose source sees frames and boxes only; the frame count comes from the boxes."""
+    from dataclasses import replace
+
+    from bench.baselines.pose_tracker import PoseTracker, PoseTrackerConfig
+    from bench.runner import _config
+
+    assert _config(PoseTracker, "blazepose") == PoseTrackerConfig.blazepose()
+    ep = TASK.prepare(datasets.get("coco")().episodes(), 0)[0]
+    hidden = replace(ep, joints2d=None, track_ids=None)
+    (pred,) = BlazePose().predict([hidden])
+    assert pred.joints2d.shape == ep.joints2d.shape and np.isfinite(pred.joints2d[..., :2]).any()
+    tracker = PoseTracker(PoseTrackerConfig.blazepose())
+    (tracked,) = tracker.predict([ep])
+    assert tracked.joints2d.shape[0] == 1 and (tracked.track_ids[0] >= 0).sum() >= 1
