@@ -74,7 +74,7 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
         for record, rec_rows in group.groupby("record", sort=True):
             by_metric = {r.metric: r for r in rec_rows.itertuples()}
             first = rec_rows.iloc[0]
-            name = _variant(first["method"], first["preset"], first["pretrain"])
+            name = _variant(first["method"], first["preset"], first["pretrain"], first["split"], spec.default_split)
             label = name if first["seed"] == 0 else f"{name} (seed {first['seed']})"
             if oracle.get(record):
                 label += " (oracle input)"
