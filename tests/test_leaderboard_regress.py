@@ -89,6 +89,8 @@ def test_complexity_table_and_pretrained_rows_come_from_the_records(filled, tmp_
     pre = replace(base, key={**base.key, "pretrain": {"dataset": "aistpp-sim", "dataset_revision": "x",
                                                       "split": "all episodes", "synthetic": True}})
     filled.write_record("fusion__aistpp__all__ekf__seed0__pre-aistpp-sim", pre)
+    other_split = replace(base, key={**base.key, "split": "crossmodal"})
+    filled.write_record("fusion__aistpp__crossmodal__ekf__seed0", other_split)
     build(filled, tmp_path)
     text = (tmp_path / "README.md").read_text()
     assert "### keypoints2d on model complexity" in text
@@ -99,3 +101,4 @@ def test_complexity_table_and_pretrained_rows_come_from_the_records(filled, tmp_
     assert (tmp_path / "keypoints2d__model-complexity.csv").is_file()
     assert any("| ekf ← aistpp-sim |" in line and "real; pre-trained on synthetic" in line
                for line in text.splitlines())
+    assert "| ekf [crossmodal] |" in text and "| ekf [all] |" not in text   # the task's default split is not named
