@@ -12,15 +12,8 @@ from bench.metrics.coco import CocoKeypointDetections, evaluate_keypoints
 from bench.registries import datasets
 from bench.skeletons import COCO17, MPII16
 from bench.tasks import TASKS
-from bench.tasks.keypoints2d import (
-    KEYPOINTS2D_METRICS,
-    Keypoints2DProtocol,
-    Keypoints2DTask,
-    MotionBlur,
-    Occlusion,
-    PerturbedFrames,
-    motion_blur_kernel,
-)
+from bench.tasks.keypoints2d import KEYPOINTS2D_METRICS, Keypoints2DProtocol, Keypoints2DTask
+from bench.tasks.perturbations import MotionBlur, Occlusion, PerturbedFrames, motion_blur_kernel
 from bench.types import Episode, Prediction
 
 FAST = {"bootstrap_resamples": 50, "oks_bootstrap_resamples": 20}
