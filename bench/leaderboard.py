@@ -250,15 +250,12 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
     df = store.frame()
-    if not df.empty:
+    if not df.empty:   # plots name each run as the tables do
         df["method"] = [_variant(m, p, pre, sp, TASKS[t].default_split)
                         for m, p, pre, sp, t in zip(df["method"], df["preset"], df["pretrain"], df["split"], df["task"])]
-    extras = {str(p.relative_to(store.root)): (str(r.key["task"]), str(r.key["dataset"]),
-                                               _variant(str(r.key["method"]), str(r.key.get("preset") or ""),
-                                                        str((r.key.get("pretrain") or {}).get("dataset", "")),
-                                                        str(r.key["split"]), TASKS[str(r.key["task"])].default_split),
-                                               dict(r.extras))
-              for p, r in store.records() if r.extras}
+    label = dict(zip(df["record"], df["method"]))
+    extras = {rec: (str(r.key["task"]), str(r.key["dataset"]), label[rec], dict(r.extras))
+              for p, r in store.records() if r.extras and (rec := str(p.relative_to(store.root))) in label}
     plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}, extras) if not df.empty else {}
     written = []
     keep_csv = {f"{t.slug}.csv" for t in tabs}

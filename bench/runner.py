@@ -227,19 +227,16 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     if step is not None:
         lat = measure_latency(step, warmup=latency.warmup, iterations=latency.iterations, threads=latency.threads,
                               what=f"{method_cls.name}: one real-time step, batch 1")
+    # params/FLOPs of the model that ran, and of the paper's full network at its input (beside its claims)
     complexity: dict[str, float] = {}
-    tm = model.torch_model()
-    if tm is not None:
+    for tm, paper in ((model.torch_model(), False), (model.paper_model(), True)):
+        if tm is None:
+            continue
         from bench.metrics.complexity import complexity as measure  # torch only when a method has a model
 
         module, input_shape = tm
-        complexity = {k: float(v) for k, v in measure(module, input_shape).items()}
-    pm = model.paper_model()
-    if pm is not None:   # the paper's full network at its input size, beside the paper's params/FLOPs claims
-        from bench.metrics.complexity import complexity as measure
-
-        size = f"{pm[1][-2]}x{pm[1][-1]}"
-        complexity.update({f"{k}_paper_config@{size}": float(v) for k, v in measure(*pm).items()})
+        tag = f"_paper_config@{input_shape[-2]}x{input_shape[-1]}" if paper else ""
+        complexity.update({f"{k}{tag}": float(v) for k, v in measure(module, input_shape).items()})
 
     pred_ref = store.write_predictions(plan.stem, preds)
     record = RunRecord(
