@@ -18,7 +18,6 @@ import io
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -119,16 +118,7 @@ def _run_fce(g, d):
     return e
 
 
-def _best(fn, rounds: int) -> float:
-    times = []
-    for _ in range(rounds):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
-def test_evaluation_speed(benchmark, files: tuple[Path, Path]) -> None:
+def test_evaluation_speed(benchmark, best_of, files: tuple[Path, Path]) -> None:
     gt_path, res_path = files
     gt = load_coco_keypoints_gt(gt_path)
     dets = load_coco_keypoint_results(res_path, gt)
@@ -145,8 +135,8 @@ def test_evaluation_speed(benchmark, files: tuple[Path, Path]) -> None:
     np.testing.assert_allclose(ours, ref_f.stats[:10], rtol=0, atol=1e-12)
     assert 0.2 < ours[0] < 0.9, "the synthetic set should spread OKS over the thresholds"
 
-    t_pycoco = _best(lambda: _run_pycoco(pg, pd), 2)
-    t_fce = _best(lambda: _run_fce(fg, fd), 5)
+    t_pycoco = best_of(lambda: _run_pycoco(pg, pd), 2)
+    t_fce = best_of(lambda: _run_fce(fg, fd), 5)
     benchmark.pedantic(evaluate_keypoints, args=(gt, dets), rounds=15, iterations=1, warmup_rounds=1)
     if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
         return
@@ -161,7 +151,7 @@ def test_evaluation_speed(benchmark, files: tuple[Path, Path]) -> None:
     assert r_py > 1 and r_fce > 1
 
 
-def test_whole_command_speed(benchmark, files: tuple[Path, Path], tmp_path: Path) -> None:
+def test_whole_command_speed(benchmark, best_of, files: tuple[Path, Path], tmp_path: Path) -> None:
     gt_path, res_path = files
     script = tmp_path / "pycoco_score.py"
     script.write_text(PYCOCO_SCRIPT)
@@ -174,7 +164,7 @@ def test_whole_command_speed(benchmark, files: tuple[Path, Path], tmp_path: Path
     ours_out = run(ours_cmd)
     ref_lines = [ln for ln in run(ref_cmd).splitlines() if ln.startswith(" Average")]
     assert ours_out.splitlines() == ref_lines
-    t_ref = _best(lambda: run(ref_cmd), 2)
+    t_ref = best_of(lambda: run(ref_cmd), 2)
     benchmark.pedantic(run, args=(ours_cmd,), rounds=5, iterations=1, warmup_rounds=1)
     if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
         return

@@ -12,7 +12,6 @@ ratio are printed and kept in the benchmark's ``extra_info``.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -61,16 +60,7 @@ def _loadtxt_kard(path: Path) -> np.ndarray:
     return np.loadtxt(path).reshape(-1, 15, 3)            # the parse the KARD loaders use
 
 
-def _best(fn, rounds: int) -> float:
-    times = []
-    for _ in range(rounds):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
-def _compare(benchmark, label: str, files: list[Path], ours, reference) -> None:
+def _compare(benchmark, best_of, label: str, files: list[Path], ours, reference) -> None:
     megabytes = sum(p.stat().st_size for p in files) / 1e6
     for p in files:
         np.testing.assert_array_equal(ours(p), reference(p))
@@ -79,7 +69,7 @@ def _compare(benchmark, label: str, files: list[Path], ours, reference) -> None:
         for p in files:
             ours(p)
 
-    t_ref = _best(lambda: [reference(p) for p in files], 3)
+    t_ref = best_of(lambda: [reference(p) for p in files], 3)
     benchmark.pedantic(run_ours, rounds=5, iterations=1, warmup_rounds=1)
     if benchmark.stats is None:   # --benchmark-disable: parity checked above, nothing timed
         return
@@ -93,10 +83,10 @@ def _compare(benchmark, label: str, files: list[Path], ours, reference) -> None:
     assert ratio > 1
 
 
-def test_cad60_parse_speed(benchmark, cad60_files: list[Path]) -> None:
-    _compare(benchmark, "CAD-60 skeleton text", cad60_files, lambda p: cad60.read_skeleton(p).positions,
+def test_cad60_parse_speed(benchmark, best_of, cad60_files: list[Path]) -> None:
+    _compare(benchmark, best_of, "CAD-60 skeleton text", cad60_files, lambda p: cad60.read_skeleton(p).positions,
              _loadtxt_cad60)
 
 
-def test_kard_parse_speed(benchmark, kard_files: list[Path]) -> None:
-    _compare(benchmark, "KARD realworld text", kard_files, kard.read_joint_file, _loadtxt_kard)
+def test_kard_parse_speed(benchmark, best_of, kard_files: list[Path]) -> None:
+    _compare(benchmark, best_of, "KARD realworld text", kard_files, kard.read_joint_file, _loadtxt_kard)
