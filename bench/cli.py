@@ -14,6 +14,7 @@
     bench regress [--store DIR] [--baseline FILE] [--update]
     bench data info NAME [--root DIR]
     bench data synth NAME --out DIR [--subjects N --reps N --seed N]
+    bench data verify [NAME ...] [--root DIR] [--update]
     bench score coco-keypoints GT.json RESULTS.json [--json]
     bench sweep-sensors [--dataset aistpp] [--methods hold-last,ekf,ekf-ca] [--noise ...] [--drift ...] [--out DIR]
 
@@ -371,6 +372,32 @@ def _cmd_data(args) -> int:
     return 0
 
 
+def _cmd_verify(args) -> int:
+    from bench.datasets.synthetic.manifest import MANIFEST, update_manifest, verify
+
+    console = _console()
+    if args.update:
+        if args.names or args.root:
+            raise ConfigError("--update regenerates every registered simulated set; give no names and no --root")
+        revs = update_manifest()
+        console.print(f"{_rel(MANIFEST)} now holds {len(revs)} revisions: "
+                      + ", ".join(f"{k} {v}" for k, v in revs.items()))
+        return 0
+    checks = verify(args.names, root=args.root)
+    for c in checks:
+        status = "matches the manifest" if c.ok else (
+            "not in the manifest" if c.expected is None else f"DIFFERS: the manifest expects {c.expected}")
+        colour = "green" if c.ok else "bold red"
+        console.print(f"{c.name:<13} {c.revision}  [{colour}]{status}[/{colour}]", soft_wrap=True)
+    bad = [c for c in checks if not c.ok]
+    if bad:
+        console.print(f"[bold red]{len(bad)} of {len(checks)} simulated set(s) differ from {_rel(MANIFEST)}[/bold red]; "
+                      "`bench data info NAME` shows where each was read from")
+        return 1
+    console.print(f"[green]all {len(checks)} simulated set(s) at the revision of {_rel(MANIFEST)}[/green]")
+    return 0
+
+
 def _cmd_synth(args) -> int:
     from bench.datasets.synthetic.synth import synth
 
@@ -535,6 +562,11 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("name")
     info.add_argument("--root", default=None)
     info.set_defaults(fn=_cmd_data)
+    ver = dsub.add_parser("verify", help="check simulated sets against datasets/synthetic/revisions.json")
+    ver.add_argument("names", nargs="*", metavar="NAME", help="registered *-sim sets (default: all)")
+    ver.add_argument("--root", default=None, help="verify the folder at DIR instead of the cached copy (one NAME)")
+    ver.add_argument("--update", action="store_true", help="regenerate every set and rewrite the manifest")
+    ver.set_defaults(fn=_cmd_verify)
     syn = dsub.add_parser("synth", help="write a simulated dataset in its real on-disk format")
     syn.add_argument("name", help="kard, cad60, service, gestures, dance, dlsam or aistpp (or a registered *-sim name)")
     syn.add_argument("--out", required=True, help="a new folder")

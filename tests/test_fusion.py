@@ -68,14 +68,15 @@ def test_ekf_beats_hold_last_with_an_accurate_full_body_stream(aistpp_episodes):
     assert ekf["mpjpe_unseen@100ms"] < 0.8 * hold["mpjpe_unseen@100ms"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "finding, not a bug: with the default phone model (3 cm white + 2 cm drifting error per axis) the "
-    "constant-velocity EKF loses to hold-last at 100 ms on this sequence, because velocity estimated from a "
-    "noisy 30 fps stream makes extrapolation worse than holding (`bench sweep-sensors` maps where it wins); "
-    "strict, so it fails loudly if that changes"))
-def test_ekf_beats_hold_last_at_100ms_default_sensors(default_run):
+def test_finding_hold_last_beats_the_ekf_at_both_delays_with_the_protocols_phone(default_run):
+    """The measured finding (the protocol's phone model: 3 cm white + 2 cm drifting error per axis): on this
+    sequence the constant-velocity EKF does not beat hold-last, at 100 ms (0.0383 against 0.0333 m when
+    measured) nor at 400 ms (0.128 against 0.066 m): velocity estimated from a noisy 30 fps stream makes
+    extrapolating worse than holding. `bench sweep-sensors` maps the phone accuracy at which it starts to win."""
     _, _, scores = default_run
-    assert scores["ekf"]["mpjpe@100ms"] < scores["hold-last"]["mpjpe@100ms"]
+    ekf, hold = scores["ekf"], scores["hold-last"]
+    assert hold["mpjpe@100ms"] < ekf["mpjpe@100ms"] < 1.3 * hold["mpjpe@100ms"]    # close, but behind
+    assert ekf["mpjpe@400ms"] > 1.5 * hold["mpjpe@400ms"]                          # clearly behind
 
 
 def test_both_delays_are_reported_and_400ms_is_harder(default_run):

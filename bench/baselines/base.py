@@ -27,6 +27,10 @@ class Method:
       runner can time it; ``None`` where the method has no on-line step.
     - ``torch_model()`` returns ``(module, input_shape)`` for params/FLOPs, or ``None``; ``paper_model()`` the
       same for the paper's full config (measured into the record as ``params_paper_config@HxW`` / ``flops_...``).
+    - ``batch_tolerance``: what ``predict`` promises about one episode's result when other episodes share the
+      call. ``0.0``: the same bits as ``predict([episode])`` (on the same machine and thread count); else the
+      relative tolerance within which they agree, where batched kernels round differently (checked for every
+      registered method by tests/test_batch_invariance.py).
     Bump ``version`` whenever a change alters what the method outputs: it is part of the store's cell key.
     """
 
@@ -35,6 +39,7 @@ class Method:
     tasks: ClassVar[tuple[str, ...]] = ()
     Config: ClassVar[type] = type(None)
     fine_tunes: ClassVar[bool] = False
+    batch_tolerance: ClassVar[float] = 0.0
 
     def __init__(self, config: Any = None, *, seed: int = 0):
         if config is None:

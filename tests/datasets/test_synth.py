@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bench.datasets.synthetic.simulate import simulate_episodes
-from bench.datasets.synthetic.synth import synth, world_to_sensor
+from bench.datasets.synthetic.synth import POSITION_DECIMALS, synth, world_to_sensor
 from bench.errors import ConfigError
 from bench.registries import datasets
 
@@ -28,10 +28,11 @@ def test_kard_round_trip_through_the_real_adapter(tmp_path):
     ep, src = eps["a05_s02_e01"], sim["a05_s02_e01"]
     assert ep.labels["action"] == src.labels["action"] == "High throw"
     truth = world_to_sensor(src.meta["joints3d_true"], src.meta["camera"])
-    np.testing.assert_allclose(ep.meta["joints3d_true"], truth, atol=1e-9)       # sidecar: exact
+    # sidecar: the truth on the simulator's canonical grid (10 µm), exactly as rounded
+    np.testing.assert_array_equal(ep.meta["joints3d_true"], np.round(truth, POSITION_DECIMALS) + 0.0)
     ok = np.isfinite(src.joints3d).all(axis=-1)
     np.testing.assert_allclose(ep.joints3d[ok], world_to_sensor(src.joints3d, src.meta["camera"])[ok],
-                               atol=1e-6)                                       # files: text precision
+                               atol=1e-5)                                       # files: the 10 µm grid
     assert ep.angles.shape == (ep.num_frames, 4)
     assert _tree_hash(root) == _tree_hash(synth("kard", tmp_path / "k2", subjects=2, reps=1, seed=3))
 

@@ -175,7 +175,7 @@ class DenseTrajectories(Method):
     """
 
     name = "dense-traj"
-    version = "1"
+    version = "2"       # 2: each video scored on its own in predict (no dependence on the other videos)
     tasks = ("action",)
     Config = DenseTrajConfig
     default_overrides: dict[str, Any] = {}
@@ -304,7 +304,9 @@ class DenseTrajectories(Method):
         if not episodes:
             return []
         self._check()
-        scores = self.scores_of([self._video(ep) for ep in episodes])
+        # each video scored on its own: the SVM's kernel products over several videos round a video's scores
+        # differently with others beside it, and a prediction must not depend on its neighbours
+        scores = [self.scores_of([self._video(ep)])[0] for ep in episodes]
         return [Prediction(episode_id=ep.id, label=self.classes[int(np.argmax(s))], class_scores=s)
                 for ep, s in zip(episodes, scores)]
 

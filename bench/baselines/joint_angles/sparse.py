@@ -180,7 +180,7 @@ class AnglesSparse(Method):
     """Sparse-coding denoising of the raw angles over a dictionary learnt from ground-truth angle windows."""
 
     name = "angles-sparse"
-    version = "1"
+    version = "2"       # 2: each episode coded on its own (its result no longer depends on the others in the call)
     tasks = ("joint-angles",)
     Config = AnglesSparseConfig
 
@@ -250,37 +250,37 @@ class AnglesSparse(Method):
         return self.denoise_many([(angles, confidence)])[0]
 
     def denoise_many(self, series: Sequence[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
-        """:meth:`denoise` for several ``(angles (T, A), confidence (T, A))`` pairs, coded in one batch."""
+        """:meth:`denoise` for several ``(angles (T, A), confidence (T, A))`` pairs.
+
+        Each series is coded on its own: a BLAS product over the windows of several series can round a column
+        differently from the same column alone (the kernel blocks the columns by their count), so a series'
+        result would depend on the others in the call.
+        """
+        return [self._denoise_one(angles, confidence) for angles, confidence in series]
+
+    def _denoise_one(self, angles: np.ndarray, confidence: np.ndarray) -> np.ndarray:
         c, D, w = self.config, self.dictionary, self.window
         stride = _frames(c.stride_s, self.fps, 1)
-        cols, masks, where = [], [], []                  # windows of every series, and (series, start) of each
-        for i, (angles, confidence) in enumerate(series):
-            T, A = angles.shape
-            if D is None or D.shape[0] != w * A:
-                raise MethodError(f"expected angles with {D.shape[0] // w if D is not None else '?'} columns, got {A}")
-            Tp = max(T, w)                               # a short episode is padded with missing frames
-            x = np.zeros((Tp, A))
-            obs = np.zeros((Tp, A), dtype=bool)
-            obs[:T] = np.isfinite(angles) & (confidence >= c.min_confidence)
-            x[:T] = np.where(obs[:T], angles, 0.0)
-            for s in _starts(Tp, w, stride):
-                if obs[s : s + w].any():                 # a window with nothing observed has no code
-                    cols.append(x[s : s + w].reshape(-1))
-                    masks.append(obs[s : s + w].reshape(-1))
-                    where.append((i, s))
-        Y = (D @ sparse_code(np.stack(cols, axis=1), D, c.lambda1, c.lambda2, iters=c.code_iters,
-                             mask=np.stack(masks, axis=1)) if cols else np.zeros((w, 0)))
-        acc = [np.zeros((max(a.shape[0], w), a.shape[1])) for a, _ in series]
-        cnt = [np.zeros((max(a.shape[0], w), 1)) for a, _ in series]
-        for k, (i, s) in enumerate(where):
-            acc[i][s : s + w] += Y[:, k].reshape(w, -1)
-            cnt[i][s : s + w] += 1
-        out = []
-        for (angles, _), a, n in zip(series, acc, cnt):
-            with np.errstate(invalid="ignore"):
-                y = np.where(n > 0, a / np.maximum(n, 1), np.nan)
-            out.append(np.clip(y[: angles.shape[0]], 0.0, 180.0))
-        return out
+        T, A = angles.shape
+        if D is None or D.shape[0] != w * A:
+            raise MethodError(f"expected angles with {D.shape[0] // w if D is not None else '?'} columns, got {A}")
+        Tp = max(T, w)                                   # a short episode is padded with missing frames
+        x = np.zeros((Tp, A))
+        obs = np.zeros((Tp, A), dtype=bool)
+        obs[:T] = np.isfinite(angles) & (confidence >= c.min_confidence)
+        x[:T] = np.where(obs[:T], angles, 0.0)
+        starts = [s for s in _starts(Tp, w, stride) if obs[s : s + w].any()]   # nothing observed: no code
+        acc, cnt = np.zeros((Tp, A)), np.zeros((Tp, 1))
+        if starts:
+            cols = np.stack([x[s : s + w].reshape(-1) for s in starts], axis=1)
+            masks = np.stack([obs[s : s + w].reshape(-1) for s in starts], axis=1)
+            Y = D @ sparse_code(cols, D, c.lambda1, c.lambda2, iters=c.code_iters, mask=masks)
+            for k, s in enumerate(starts):
+                acc[s : s + w] += Y[:, k].reshape(w, -1)
+                cnt[s : s + w] += 1
+        with np.errstate(invalid="ignore"):
+            y = np.where(cnt > 0, acc / np.maximum(cnt, 1), np.nan)
+        return np.clip(y[:T], 0.0, 180.0)
 
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         for ep in episodes:

@@ -94,7 +94,7 @@ class SkeletonCNN(Method):
     """Paper 003's 17-layer CNN on the five most informative joints of a torso-relative skeleton sequence."""
 
     name = "skeleton-cnn"
-    version = "1"
+    version = "2"       # 2: one forward pass per episode in predict (scores no longer depend on the batch)
     tasks = ("action",)
     Config = SkeletonCNNConfig
 
@@ -209,7 +209,9 @@ class SkeletonCNN(Method):
         if not episodes:
             return []
         self._check_layout(episodes)
-        probs = self._scores(self._inputs(episodes, augment=False))          # (N, C)
+        # one forward pass per episode: a batched convolution rounds an episode's scores differently with other
+        # episodes beside it (oneDNN blocks the batch), and a prediction must not depend on its neighbours
+        probs = np.concatenate([self._scores(self._inputs([ep], augment=False)) for ep in episodes])   # (N, C)
         return [Prediction(episode_id=ep.id, label=self.classes[int(np.argmax(p))], class_scores=p)
                 for ep, p in zip(episodes, probs)]
 

@@ -15,6 +15,16 @@ The real adapter is what reads it back, so every benchmark runs offline on data 
 Kinect formats carry sensor noise, as the real files do; the clean truth the simulator knows (joints in the
 same frame and the hip/knee angles) goes to a sidecar ``truth/<episode id>.npz`` that adapters attach to
 ``Episode.meta["joints3d_true"]`` and ``Episode.angles`` (real datasets have no such folder).
+
+Canonical output: the files are the same bytes on every machine, so a simulated set has one revision
+everywhere (``datasets/synthetic/revisions.json`` holds each registered set's; ``bench data verify`` checks).
+The simulator's floating point is not the same everywhere: the BLAS kernel chosen for the CPU (OpenBLAS picks
+one per core type), numpy's SIMD loops and torch's dispatch level change the last bits of projections, frame
+changes and angles (measured: up to 2e-15 m, 1e-13 degrees, 1e-13 px). So every number is rounded to a fixed
+decimal grid just before it is written (:func:`canonical`): 10 µm for positions, 1e-4 degrees, 1e-3 px,
+1e-4 for confidences; far below any sensor's noise, and coarse enough that a last-bit difference moves a value
+across a rounding midpoint for about one value in 10^10. Containers are written without compression (an npz
+deflated by another zlib build would differ) and with fixed metadata.
 """
 
 from __future__ import annotations
@@ -34,12 +44,18 @@ import numpy as np
 from bench.errors import ConfigError
 from bench.types import Episode
 
-__all__ = ["SYNTH", "synth", "cached_synth", "world_to_sensor", "SIM_DATASETS"]
+__all__ = ["SYNTH", "synth", "cached_synth", "canonical", "world_to_sensor", "SIM_DATASETS"]
 
-SYNTH_VERSION = 1   # bump when what every synthetic dataset holds changes: it is part of the cache key
-# per simulator, where only its output changed (bumping SYNTH_VERSION would re-key every simulated set):
-# service 1 = the truth sidecar in the sensor frame of the files (it was left in the world frame)
-SYNTH_VERSIONS = {"service": 1}
+SYNTH_VERSION = 2   # bump when what every synthetic dataset holds changes: it is part of the cache key
+# 2: canonical output (every number rounded to a fixed grid before it is written, uncompressed truth sidecars)
+# per simulator, where only its output changed (bumping SYNTH_VERSION would re-key every simulated set)
+SYNTH_VERSIONS: dict[str, int] = {}
+
+# The decimal grids of :func:`canonical` (see the module docstring).
+POSITION_DECIMALS = 5      # metres: 10 µm
+ANGLE_DECIMALS = 4         # degrees
+PIXEL_DECIMALS = 3         # image coordinates and box sides, px
+CONFIDENCE_DECIMALS = 4
 
 
 def synth_version(name: str) -> int | str:
@@ -81,12 +97,38 @@ def _in_sensor_frame(ep: Episode) -> Episode:
     return replace(ep, joints3d=_hold_dropouts(world_to_sensor(ep.joints3d, cam)), meta=meta)
 
 
+def _round(x, decimals: int):
+    if x is None:
+        return None
+    x = np.asarray(x, dtype=np.float64)
+    # np.round multiplies, rounds half to even and divides: IEEE basic operations, the same on every CPU
+    return np.round(x, decimals) + 0.0     # + 0.0: -0.0 becomes 0.0, so the bytes do not depend on a sign of zero
+
+
+def canonical(ep: Episode) -> Episode:
+    """``ep`` with every number a writer reads rounded to the grids above: joints, confidences, angles, 2D
+    keypoints and boxes, sensor streams, the clean truth and KARD's screen depth."""
+    meta = dict(ep.meta)
+    for key in ("joints3d_true", "screen_depth"):
+        if key in meta and meta[key] is not None:
+            meta[key] = _round(meta[key], POSITION_DECIMALS)
+    joints2d = None
+    if ep.joints2d is not None:
+        joints2d = np.array(ep.joints2d, dtype=np.float64)
+        joints2d[..., :2] = _round(joints2d[..., :2], PIXEL_DECIMALS)
+    streams = tuple(replace(s, joints=_round(s.joints, POSITION_DECIMALS)) for s in ep.streams)
+    return replace(ep, joints3d=_round(ep.joints3d, POSITION_DECIMALS),
+                   confidence=_round(ep.confidence, CONFIDENCE_DECIMALS), angles=_round(ep.angles, ANGLE_DECIMALS),
+                   joints2d=joints2d, boxes=_round(ep.boxes, PIXEL_DECIMALS), streams=streams, meta=meta)
+
+
 def _write_truth(root: Path, episodes: Sequence[Episode]) -> None:
+    """The clean truth beside Kinect-format files; ``episodes`` are canonical. Uncompressed: deflate output
+    depends on the zlib build, and these bytes are part of the revision."""
     (root / "truth").mkdir(parents=True, exist_ok=True)
     for ep in episodes:
         true = np.asarray(ep.meta.get("joints3d_true", ep.joints3d), dtype=np.float64)
-        np.savez_compressed(root / "truth" / f"{ep.id}.npz", joints3d=true,
-                            angles=np.asarray(ep.angles, dtype=np.float64))
+        np.savez(root / "truth" / f"{ep.id}.npz", joints3d=true, angles=np.asarray(ep.angles, dtype=np.float64))
 
 
 def _screen(ep: Episode) -> Episode:
@@ -104,7 +146,7 @@ def _kard(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
     from bench.datasets import kard
     from bench.datasets.synthetic.simulate import simulate_episodes
 
-    eps = [_screen(_in_sensor_frame(e))
+    eps = [canonical(_screen(_in_sensor_frame(e)))
            for e in simulate_episodes("kard", subjects=subjects, reps=reps, seed=seed, classes=classes)]
     kard.write(eps, out)
     _write_truth(out, eps)
@@ -120,8 +162,8 @@ def _openni(module: str, out: Path, subjects: int, reps: int, seed: int, classes
     eps = simulate_episodes(module, subjects=subjects, reps=reps, seed=seed, classes=classes)
     # 10-digit sequence ids chosen here, so the writer keeps them and the truth sidecar can use them
     eps = [_in_sensor_frame(e) for e in eps]
-    eps = [replace(e, id=f"{i + 1:010d}", subject=f"Person{int(e.subject[1:])}",
-                   meta={**e.meta, "sequence_id": f"{i + 1:010d}"}) for i, e in enumerate(eps)]
+    eps = [canonical(replace(e, id=f"{i + 1:010d}", subject=f"Person{int(e.subject[1:])}",
+                             meta={**e.meta, "sequence_id": f"{i + 1:010d}"})) for i, e in enumerate(eps)]
     writer.write(eps, out)
     _write_truth(out, eps)
 
@@ -132,7 +174,7 @@ def _gestures(out: Path, subjects: int, reps: int, seed: int, classes=None) -> N
     from bench.datasets.synthetic.simulate import render_episode, simulate_episodes
 
     # mocap is the clean truth; the joint-angle task simulates the RGB-D skeleton from it
-    eps = [replace(e, labels={**e.labels, "action": e.labels["gesture"]})   # the adapter's label key
+    eps = [canonical(replace(e, labels={**e.labels, "action": e.labels["gesture"]}))   # the adapter's label key
            for e in simulate_episodes("gestures", subjects=subjects, reps=reps, seed=seed, kinect=False,
                                              classes=classes)]
     gestures.write(eps, out)
@@ -155,8 +197,8 @@ def _dance(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None
         def bgr(frames=frames):
             return np.ascontiguousarray(np.asarray(frames())[..., ::-1])   # the renderer gives RGB
 
-        eps.append(replace(r, frames=bgr, meta={**r.meta, "moves": [(move, 0, r.num_frames - 1)]},
-                           labels={**r.labels, "move": move}))
+        eps.append(canonical(replace(r, frames=bgr, meta={**r.meta, "moves": [(move, 0, r.num_frames - 1)]},
+                                     labels={**r.labels, "move": move})))
     dance.write(eps, out, media="video")
 
 
@@ -173,8 +215,9 @@ def _dlsam(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None
     for ep in eps:
         streams = (upper.stream(ep, seed), full.stream(ep, seed))   # the task applies the protocol delay
         file_index = "2" if ep.subject in test_subjects else "1"
-        out_eps.append(replace(ep, streams=streams, labels={**ep.labels, "file_index": file_index},
-                               meta={**ep.meta, "sequence_key": f"{ep.labels['category']}_{ep.subject}_{ep.id}"}))
+        out_eps.append(canonical(replace(
+            ep, streams=streams, labels={**ep.labels, "file_index": file_index},
+            meta={**ep.meta, "sequence_key": f"{ep.labels['category']}_{ep.subject}_{ep.id}"})))
     dlsam.write(out_eps, out)
 
 
@@ -191,7 +234,7 @@ def _aistpp(out: Path, subjects: int, reps: int, seed: int, classes=None) -> Non
     for i, ep in enumerate(eps):
         g = _GENRES[i % len(_GENRES)]   # synthetic: the genre code is a label slot, not a real genre
         seq = f"{g}_sBM_cAll_d{int(ep.subject[1:]):02d}_m{g[1:]}{i % 6}_ch{i % 100:02d}"
-        named.append(replace(ep, id=seq))
+        named.append(canonical(replace(ep, id=seq)))
     seqs = [e.id for e in named]
     k = max(1, len(seqs) // 5)
     aistpp.write(named, out, splits={"train": seqs[k:], "test": seqs[:k], "ignore": []})
