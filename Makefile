@@ -1,5 +1,6 @@
 # Two commands do all the set-up on a fresh machine:
-#   make demo   create .venv, run the default suite on the shipped data, rebuild and print the leaderboards
+#   make demo   create .venv, run the default suite on the shipped data into a scratch store, print its tables
+#               and whether each cell reproduced the committed record (the committed store is not touched)
 #   make test   create .venv if missing, run the tests
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -8,9 +9,6 @@ PY := $(VENV)/bin/python
 BENCH := $(VENV)/bin/bench
 STAMP := $(VENV)/.installed
 TORCH_VERSION := 2.13.0
-# FORCE=1 re-runs cells that the store already holds.
-FORCE ?=
-FORCE_FLAG := $(if $(FORCE),--force,)
 
 # LeRobot 0.4.4 imports torchvision, which only works here as the torch 2.14.1 + torchvision 0.29.1 pair
 # (a 5.9 GB CUDA build that runs on the CPU): it gets its own environment, .venv-lerobot.
@@ -47,9 +45,10 @@ lerobot-test: $(LR_STAMP)
 	HF_HUB_OFFLINE=1 $(LR_VENV)/bin/python -m pytest tests/io/test_lerobot.py -p no:cacheprovider
 
 demo: $(STAMP)
-	$(BENCH) suite default $(FORCE_FLAG)
-	$(BENCH) leaderboard
-	$(BENCH) leaderboard --print
+	@scratch="$$(mktemp -d)"; trap 'rm -rf "$$scratch"' EXIT; \
+	$(BENCH) suite default --store "$$scratch/store" && \
+	$(BENCH) leaderboard --store "$$scratch/store" --out "$$scratch/leaderboards" --print && \
+	$(BENCH) compare leaderboards/results "$$scratch/store" --check
 
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest

@@ -6,7 +6,7 @@
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
                [--address ADDR] [--keep-going] [--store DIR] [--force]
     bench rescore [RECORD ...] [--store DIR]
-    bench compare A B                  (two records or two stores)
+    bench compare A B [--check]        (two records or two stores)
     bench latency-check BENCH.json [--ratio 3] [--update]
     bench export mcap --run RECORD [--out FILE]
     bench export lerobot (DATASET | --run RECORD) --out DIR
@@ -205,8 +205,20 @@ def _cmd_rescore(args) -> int:
 def _cmd_compare(args) -> int:
     from rich.table import Table
 
-    from bench.compare import compare_paths
+    from bench.compare import check_paths, compare_paths
 
+    if args.check:
+        console = _console()
+        checks = check_paths(Path(args.a), Path(args.b))
+        colour = {"identical": "green", "within tolerance": "green", "differs": "bold red", "other key": "yellow",
+                  "missing": "yellow"}
+        for c in checks:
+            word = "reproduced" if c.ok else "NOT reproduced"
+            console.print(f"[{colour[c.status]}]{word}[/{colour[c.status]}] {c.cell}: {c.status}, {escape(c.detail)}",
+                          soft_wrap=True)
+        bad = [c for c in checks if not c.ok]
+        console.print(f"{len(checks) - len(bad)} of {len(checks)} cells of {args.b} reproduce {args.a}", soft_wrap=True)
+        return 1 if bad else 0
     diffs = compare_paths(Path(args.a), Path(args.b))
     table = Table("cell", "metric", "A", "B", "B - A", "better", "95% CIs", title=f"A = {args.a}   B = {args.b}")
     for d in diffs:
@@ -510,6 +522,8 @@ def _parser() -> argparse.ArgumentParser:
     cmp_ = sub.add_parser("compare", help="per-metric differences of two records or two stores, CI overlap")
     cmp_.add_argument("a", help="a record JSON or a store folder")
     cmp_.add_argument("b", help="a record JSON or a store folder")
+    cmp_.add_argument("--check", action="store_true",
+                      help="one line per cell of B: does it reproduce A within tolerance (exit 1 if not)")
     cmp_.set_defaults(fn=_cmd_compare)
 
     lc = sub.add_parser("latency-check", help="compare pytest-benchmark medians with the stored latency run")

@@ -2,6 +2,17 @@
 
 Overlapping 95% intervals do not prove two results equal, and disjoint ones are a conservative sign of a real
 difference (roughly p < 0.006 for two independent normal estimates); the table says which, nothing more.
+
+``check_paths`` asks a narrower question: did B reproduce A? Cell by cell, the two keys must be the same cell
+(dataset revision, method version and config, protocol, seed) and every metric must agree within its
+tolerance (:func:`tolerance`), which depends on the method's numerics:
+
+- exact numerics (``Method.exact_numerics``: float64, no iterative optimiser; filters, references, DTW, the
+  mean pose): ``1e-9 x max(1, |value|)``. On the same machine the numbers are identical; on another CPU only
+  the rounding of SIMD kernels differs.
+- trained or float32 methods: ``max(half the committed 95% CI width, 2% of |value|, 1e-6)``. A model trained on
+  another CPU is another draw of the training noise: it counts as reproduced when it lands within half the
+  committed interval (or 2% where the interval is narrower).
 """
 
 from __future__ import annotations
@@ -13,7 +24,14 @@ from bench.errors import ConfigError
 from bench.results import Store, record_from_json
 from bench.types import RunRecord
 
-__all__ = ["Difference", "compare_records", "compare_paths"]
+__all__ = ["Difference", "CellCheck", "compare_records", "compare_paths", "check_paths", "tolerance"]
+
+EXACT_RTOL = 1e-9
+TRAINED_RTOL = 0.02
+TRAINED_ATOL = 1e-6
+# key entries that say what a run is; provenance and timings may differ between two runs of one cell
+_IDENTITY = ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash", "seed",
+             "protocol_hash", "inputs_hash", "limit", "preset", "pretrain")
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,3 +89,64 @@ def compare_paths(a: Path, b: Path) -> list[Difference]:
     if not common:
         raise ConfigError(f"{a} and {b} share no cells")
     return [d for cell in common for d in compare_records(ra[cell], rb[cell], cell)]
+
+
+def _exact_numerics(method: str) -> bool:
+    from bench.errors import RegistryError
+    from bench.registries import baselines
+
+    try:
+        return bool(getattr(baselines.get(method), "exact_numerics", False))
+    except RegistryError:       # a plugin's method that is not installed here: the looser tolerance
+        return False
+
+
+def tolerance(record: RunRecord, metric: str) -> float:
+    """How far ``metric`` of a reproduction of ``record`` may be from the record's value (module docstring)."""
+    m = next(x for x in record.metrics if x.name == metric)
+    if _exact_numerics(str(record.key.get("method", ""))):
+        return EXACT_RTOL * max(1.0, abs(m.value))
+    half_ci = 0.0 if m.ci_low is None or m.ci_high is None else (m.ci_high - m.ci_low) / 2
+    return max(half_ci, TRAINED_RTOL * abs(m.value), TRAINED_ATOL)
+
+
+@dataclass(frozen=True, slots=True)
+class CellCheck:
+    cell: str
+    status: str                  # "identical", "within tolerance", "differs", "other key", "missing"
+    detail: str
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("identical", "within tolerance")
+
+
+def _check(cell: str, a: RunRecord, b: RunRecord) -> CellCheck:
+    changed = [k for k in _IDENTITY if a.key.get(k) != b.key.get(k)]
+    if changed:
+        return CellCheck(cell, "other key", "; ".join(f"{k} {a.key.get(k)} -> {b.key.get(k)}" for k in changed))
+    bm = {m.name: m for m in b.metrics}
+    missing = [m.name for m in a.metrics if m.name not in bm]
+    if missing:
+        return CellCheck(cell, "differs", f"no {', '.join(missing)} in B")
+    worst, beyond = 0.0, []
+    for m in a.metrics:
+        delta, tol = abs(bm[m.name].value - m.value), tolerance(a, m.name)
+        if not delta <= tol:      # NaN on either side fails
+            beyond.append(f"{m.name} {m.value:.6g} -> {bm[m.name].value:.6g} (tolerance {tol:.2g})")
+        worst = max(worst, delta / tol if tol else (0.0 if delta == 0 else float("inf")))
+    n = len(a.metrics)
+    if beyond:
+        return CellCheck(cell, "differs", "; ".join(beyond))
+    if all(bm[m.name].value == m.value for m in a.metrics):
+        return CellCheck(cell, "identical", f"{n} metrics bit for bit")
+    return CellCheck(cell, "within tolerance", f"{n} metrics, largest difference {worst:.2g} of its tolerance")
+
+
+def check_paths(a: Path, b: Path) -> list[CellCheck]:
+    """Whether each cell of B reproduces the same cell of A (A: the reference, e.g. the committed store).
+
+    Cells only A holds are not listed; a cell only B holds is "missing" (A has nothing to reproduce)."""
+    ra, rb = _load(a), _load(b)
+    return [_check(cell, ra[cell], rb[cell]) if cell in ra else CellCheck(cell, "missing", f"not in {a}")
+            for cell in sorted(rb)]

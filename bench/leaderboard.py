@@ -62,6 +62,8 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     # a method fed ground truth (e.g. pose-tracker's default oracle-noisy poses) is marked as such
     oracle = {str(p.relative_to(store.root)): any(str(v).startswith("oracle") for v in r.config.values())
               for p, r in store.records()}
+    # a record whose predictions were made from uncommitted code says so in its row (its git_sha is not the code)
+    dirty = {str(p.relative_to(store.root)): _made_dirty(r.provenance) for p, r in store.records()}
     out = []
     for (task, dataset), group in sorted(df.groupby(["task", "dataset"], sort=True), key=lambda kv: kv[0]):
         spec = TASKS[task]
@@ -103,6 +105,8 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
             data = "synthetic" if first["synthetic"] else "real"
             if first["pretrain"]:
                 data += f"; pre-trained on {'synthetic' if first['pretrain_synthetic'] else 'real'}"
+            if dirty.get(record):
+                data += "; made from uncommitted code"
             link = os.path.relpath(store.root / record, out_dir)
             rows.append((str(rank), label, *metric_cells, str(n), lat, cx, data, f"[json]({link})"))
             for m in present:
@@ -120,6 +124,13 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     if cx is not None:
         out.append(cx)
     return out
+
+
+def _made_dirty(provenance) -> bool:
+    """Whether the run's predictions came from a tree with uncommitted changes (a re-scored record: its
+    inference run's provenance)."""
+    inference = provenance.get("inference_provenance")
+    return bool((inference if isinstance(inference, dict) else provenance).get("git_dirty"))
 
 
 # our registry name -> the paper's name in its complexity claims (paper 000 Table 1)
@@ -221,7 +232,8 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
     parts = [HEADER, "# hri-bench leaderboards\n",
              "Every number below comes from a run record in the store (linked in the last column). "
              "Values are means with seeded bootstrap 95% CIs over `n` units (the unit is named in each record). "
-             "`data` says whether the dataset is real or synthetic.\n"]
+             "`data` says whether the dataset is real or synthetic, and marks a row whose predictions were made from "
+             "uncommitted code.\n"]
     by_task: dict[str, list[Table]] = {}
     for t in tabs:
         by_task.setdefault(t.task, []).append(t)

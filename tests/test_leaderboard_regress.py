@@ -27,7 +27,18 @@ def test_leaderboard_is_byte_identical_when_regenerated(filled, tmp_path):
     text = first["README.md"].decode()
     assert "| 1 | hold-last |" in text or "| 1 | ekf |" in text
     assert "Reported in the papers (fusion)" in text and "paper 001 (D-LSAM), Table 2" in text
-    assert "| real |" in text and "records/fusion__aistpp__all__ekf__seed0.json" in text
+    assert "| real" in text and "records/fusion__aistpp__all__ekf__seed0.json" in text
+
+
+def test_rows_made_from_uncommitted_code_say_so(filled, tmp_path):
+    for stem, dirty in (("fusion__aistpp__all__ekf__seed0", True), ("fusion__aistpp__all__hold-last__seed0", False)):
+        rec = filled.get(stem)
+        filled.write_record(stem, replace(rec, provenance={**rec.provenance, "git_dirty": dirty}))
+    build(filled, tmp_path)
+    rows = {line.split(" | ")[1]: line for line in (tmp_path / "README.md").read_text().splitlines()
+            if line.startswith("| 1 |") or line.startswith("| 2 |")}
+    assert "| real; made from uncommitted code |" in rows["ekf"]
+    assert "| real |" in rows["hold-last"]
 
 
 def test_leaderboard_ranks_by_primary_metric(filled, tmp_path):

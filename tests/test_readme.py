@@ -47,3 +47,28 @@ def test_make_targets_named_in_the_readme_exist():
     targets = set(re.findall(r"^([a-z][a-z-]*):", makefile, flags=re.M))
     named = set(re.findall(r"`make ([a-z][a-z-]*)", README)) | set(re.findall(r"^make ([a-z][a-z-]*)", README, re.M))
     assert {"demo", "test"} <= named and named <= targets, sorted(named - targets)
+
+
+def test_readme_tolerance_table_matches_the_methods_numerics():
+    """The 'Reproducible on any machine' table names every registered method once, in the row of its
+    ``exact_numerics``."""
+    from bench.registries import baselines
+
+    text = README
+    lines = [line.strip() for line in text.splitlines()]
+    rows = [line for line in lines if line.startswith("| float64, no iterative optimiser")
+            or line.startswith("| trained by an iterative optimiser")]
+    assert len(rows) == 2
+    named: dict[str, bool] = {}
+    for row in rows:
+        exact = row.startswith("| float64")
+        for token in row.rsplit("|", 2)[-2].split(","):
+            token = token.strip()
+            matches = [m for m in baselines if m == token or (token.endswith("*") and m.startswith(token[:-1]))]
+            assert matches, f"{token!r} names no registered method"
+            for m in matches:
+                named[m] = exact
+    assert set(named) == set(baselines), f"missing from the table: {sorted(set(baselines) - set(named))}"
+    for m, exact in named.items():
+        assert baselines.get(m).exact_numerics is exact, f"{m}: the table says exact_numerics={exact}"
+    assert re.search(r"1e-9 x max\(1", text)

@@ -31,6 +31,10 @@ class Method:
       call. ``0.0``: the same bits as ``predict([episode])`` (on the same machine and thread count); else the
       relative tolerance within which they agree, where batched kernels round differently (checked for every
       registered method by tests/test_batch_invariance.py).
+    - ``exact_numerics``: True where the method computes in float64 with no iterative optimiser, so on
+      another CPU its metrics move only by rounding; False for methods trained by an iterative optimiser (SGD,
+      EM, k-means, dictionary learning) or running float32 networks, whose metrics on another CPU move within
+      training noise. It chooses the tolerance of ``bench compare --check`` (bench.compare.tolerance).
     Bump ``version`` whenever a change alters what the method outputs: it is part of the store's cell key.
     """
 
@@ -40,6 +44,7 @@ class Method:
     Config: ClassVar[type] = type(None)
     fine_tunes: ClassVar[bool] = False
     batch_tolerance: ClassVar[float] = 0.0
+    exact_numerics: ClassVar[bool] = True
 
     def __init__(self, config: Any = None, *, seed: int = 0):
         if config is None:

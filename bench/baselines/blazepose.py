@@ -142,6 +142,7 @@ class BlazePose(Method):
 
     name = "blazepose"
     version = "1"
+    exact_numerics = False   # a float32 network (TFLite kernels chosen per CPU)
     tasks = ("keypoints2d",)
     Config = BlazePoseConfig
 

@@ -109,6 +109,7 @@ class DETRCMAC(Method):
 
     name = "detr-cmac"
     version = "1"
+    exact_numerics = False   # trained by SGD
     tasks = ("tracking",)
     Config = DETRCMACConfig
 

@@ -159,6 +159,7 @@ class _LatentFusion(Method):
     _needs_streams = True
     keeps_measured: ClassVar[bool] = False   # True: the real-time joints are output as measured, not re-decoded
     trained_as: ClassVar[str] = ""           # another method's name whose trained weights (and cache) it shares
+    exact_numerics = False                   # trained by SGD
 
     def __init__(self, config: Any = None, *, seed: int = 0):
         super().__init__(config, seed=seed)

@@ -143,6 +143,7 @@ class _TopDownHeatmapMethod(Method):
     """Shared fit / predict / cache of the two heatmap networks; subclasses build the network."""
 
     tasks = (TASK,)
+    exact_numerics = False   # trained by SGD
 
     def __init__(self, config: Any = None, *, seed: int = 0):
         super().__init__(config, seed=seed)

@@ -181,6 +181,7 @@ class AnglesSparse(Method):
 
     name = "angles-sparse"
     version = "2"       # 2: each episode coded on its own (its result no longer depends on the others in the call)
+    exact_numerics = False   # dictionary learnt by alternating FISTA and block-coordinate updates
     tasks = ("joint-angles",)
     Config = AnglesSparseConfig
 

@@ -95,6 +95,7 @@ class SkeletonCNN(Method):
 
     name = "skeleton-cnn"
     version = "2"       # 2: one forward pass per episode in predict (scores no longer depend on the batch)
+    exact_numerics = False   # trained by SGD
     tasks = ("action",)
     Config = SkeletonCNNConfig
 
