@@ -574,7 +574,8 @@ def _parser() -> argparse.ArgumentParser:
     dsub = data.add_subparsers(dest="data_command", required=True, metavar="SUBCOMMAND")
     info = dsub.add_parser("info", help="episodes, subjects, classes, frames and revision of a dataset")
     info.add_argument("name")
-    info.add_argument("--root", default=None)
+    info.add_argument("--root", "--data-root", dest="root", default=None,
+                      help="the dataset's folder (default: --data-root's rule: $BENCH_DATA/NAME, else the sample)")
     info.set_defaults(fn=_cmd_data)
     ver = dsub.add_parser("verify", help="check simulated sets against datasets/synthetic/revisions.json")
     ver.add_argument("names", nargs="*", metavar="NAME", help="registered *-sim sets (default: all)")

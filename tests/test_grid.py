@@ -30,6 +30,8 @@ def _all_records_parse(store: Store) -> int:
 
 
 def test_local_pool_matches_sequential(tmp_path):
+    """Bit-identical by promise: the same machine and inputs, methods with exact numerics (hold-last, ekf), in
+    other processes; across machines `bench compare --check` applies its tolerances instead."""
     cells = expand(["hold-last", "ekf"], ["aistpp"], seeds=[0, 1])
     seq, par = Store(tmp_path / "seq"), Store(tmp_path / "par")
     a = run_grid(cells, store=seq, workers=1)
@@ -40,6 +42,7 @@ def test_local_pool_matches_sequential(tmp_path):
 
 
 def test_ray_executor_gives_the_same_records(tmp_path, monkeypatch):
+    """Bit-identical by promise, as above: one machine, exact-numerics methods, Ray worker processes."""
     ray = pytest.importorskip("ray")
     monkeypatch.setenv("RAY_TMPDIR", "/tmp")
     cells = expand(["hold-last", "ekf"], ["aistpp"], seeds=[0])

@@ -1,6 +1,10 @@
 """The simulator writes each dataset in its own format and the real adapter reads it back."""
 
 import hashlib
+import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -103,3 +107,26 @@ def test_truth_sidecar_is_in_the_frame_of_the_files(tmp_path, name, classes):
     for ep in eps:
         gap = np.nanmean(np.linalg.norm(ep.meta["joints3d_true"] - ep.joints3d, axis=-1))
         assert gap < 0.15, f"{ep.id}: truth {gap:.2f} m away from the written skeleton"
+
+
+def test_two_processes_generating_one_set_on_a_cold_cache_both_get_it(tmp_path):
+    """Grid workers asking for the same simulated set at once: one generates, the other waits and reads it; a
+    killed generator's temporary folder is cleared."""
+    from bench.datasets.synthetic.synth import SIM_DATASETS, synth_version
+
+    base = tmp_path / "cache" / "synth"
+    base.mkdir(parents=True)
+    source, params = SIM_DATASETS["dlsam-sim"]
+    key = hashlib.sha256(json.dumps(["dlsam-sim", source, params, synth_version(source)],
+                                     sort_keys=True).encode()).hexdigest()
+    stale = base / f".dlsam-sim-{key[:10]}.killed"
+    (stale / "partial").mkdir(parents=True)
+    code = "from bench.datasets.synthetic.synth import cached_synth; print(cached_synth('dlsam-sim'))"
+    env = {**os.environ, "BENCH_CACHE": str(tmp_path / "cache")}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [e for _, e in outs]
+    assert len({o.strip() for o, _ in outs}) == 1
+    assert sum("generating simulated set dlsam-sim" in e for _, e in outs) == 1   # generated once
+    assert not stale.exists()

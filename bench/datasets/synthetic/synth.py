@@ -292,16 +292,37 @@ SIM_DATASETS: dict[str, tuple[str, dict[str, int]]] = {
 
 
 def cached_synth(sim_name: str) -> Path:
-    """The folder of registered synthetic dataset ``sim_name``, generated on first use under the cache."""
+    """The folder of registered synthetic dataset ``sim_name``, generated on first use under the cache.
+
+    Generation holds a lock per set, so two processes asking for the same set on a cold cache (grid workers)
+    generate it once: the second waits, then finds it. A line on stderr says that it is being generated.
+    """
+    import fcntl
+    import sys
+    import time
+
     source, params = SIM_DATASETS[sim_name]
     key = hashlib.sha256(json.dumps([sim_name, source, params, synth_version(source)],
                                     sort_keys=True).encode()).hexdigest()
     base = Path(os.environ.get("BENCH_CACHE", Path.home() / ".cache" / "hri-bench")) / "synth"
     out = base / f"{sim_name}-{key[:10]}"
-    if not (out / "SYNTHETIC.json").is_file():
+    if (out / "SYNTHETIC.json").is_file():
+        return out
+    base.mkdir(parents=True, exist_ok=True)
+    with open(base / f".{out.name}.lock", "a+") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
         try:
-            synth(source, out, **params)
-        except ConfigError:
-            if not (out / "SYNTHETIC.json").is_file():   # another process may have finished it meanwhile
-                raise
+            if not (out / "SYNTHETIC.json").is_file():      # another process may have made it while we waited
+                if out.exists():                            # an interrupted run's leftovers: start again
+                    shutil.rmtree(out)
+                for stale in base.glob(f".{out.name}.*"):   # temporaries of a killed generator (we hold the lock)
+                    if stale.is_dir():
+                        shutil.rmtree(stale, ignore_errors=True)
+                t0 = time.perf_counter()
+                print(f"generating simulated set {sim_name} (first use; cached in {out}) ...", file=sys.stderr,
+                      flush=True)
+                synth(source, out, **params)
+                print(f"generated {sim_name} in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
     return out
