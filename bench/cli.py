@@ -194,12 +194,23 @@ def _cmd_rescore(args) -> int:
 
     store = Store(args.store)
     paths = [Path(p) for p in args.records] or [p for p, _ in store.records()]
-    console = _console()
     for path in paths:
-        res = rescore(path, store, data_root=args.data_root)
+        if store.get(path.stem) is None:
+            raise ConfigError(f"no record {path.stem} in store {_rel(store.root)} (pass --store DIR)")
+    console = _console()
+    counts = {"unchanged": 0, "rescored": 0, "refused": 0}
+    for path in paths:
+        try:
+            res = rescore(path, store, data_root=args.data_root)
+        except ConfigError as exc:       # this record cannot be re-scored here; say why and go on with the rest
+            counts["refused"] += 1
+            console.print(f"[bold red]refused[/bold red]: {escape(str(exc))}", soft_wrap=True)
+            continue
         state = "unchanged" if res.skipped else "rescored"
-        console.print(f"{state}: {_rel(res.path)}")
-    return 0
+        counts[state] += 1
+        console.print(f"{state}: {_rel(res.path)}", soft_wrap=True)
+    console.print(", ".join(f"{n} {state}" for state, n in counts.items()) + f" of {len(paths)} records")
+    return 1 if counts["refused"] else 0
 
 
 def _cmd_compare(args) -> int:

@@ -151,3 +151,23 @@ def test_rescore_refuses_changed_inputs(tmp_path, monkeypatch):
     monkeypatch.setattr(FusionTask, "inputs_hash", lambda self: "other-inputs")
     with pytest.raises(ConfigError, match="inputs changed"):
         rescore(res.path, store)
+
+
+def test_rescore_cli_reports_every_record_and_goes_on_past_a_refusal(tmp_path, capsys):
+    from dataclasses import replace as _replace
+
+    from bench.cli import main
+
+    store = Store(tmp_path / "s")
+    for m in ("hold-last", "ekf"):
+        run_cell(m, "aistpp", store=store)
+    assert main(["rescore", "--store", str(store.root)]) == 0
+    assert "0 rescored, 0 refused of 2 records" in capsys.readouterr().out.replace("2 unchanged, ", "")
+    stem = "fusion__aistpp__all__ekf__seed0"
+    rec = store.get(stem)
+    store.write_record(stem, _replace(rec, key={**rec.key, "dataset_revision": "000000000000"}))
+    assert main(["rescore", "--store", str(store.root)]) == 1
+    out = capsys.readouterr().out
+    assert "refused" in out and "was made on 000000000000" in out and "1 unchanged, 0 rescored, 1 refused" in out
+    assert main(["rescore", "nope.json", "--store", str(store.root)]) == 2
+    assert "no record nope" in capsys.readouterr().err
