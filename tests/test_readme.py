@@ -72,3 +72,41 @@ def test_readme_tolerance_table_matches_the_methods_numerics():
     for m, exact in named.items():
         assert baselines.get(m).exact_numerics is exact, f"{m}: the table says exact_numerics={exact}"
     assert re.search(r"1e-9 x max\(1", text)
+
+
+_ANNOTATED = re.compile(r"(\d+(?:\.\d+)?)<!--([rp]) ([^>]*?)-->")
+
+
+def _checked_blocks(text: str) -> list[str]:
+    return re.findall(r"<!-- checked-numbers -->(.*?)<!-- /checked-numbers -->", text, flags=re.S)
+
+
+def test_readme_numbers_match_their_records():
+    """Inside the README's checked blocks every number with a decimal point names its source in a comment
+    beside it: ``<!--r STEM METRIC[:value|ci_low|ci_high|n]-->`` (a run record of the committed store, compared
+    at the digits shown) or ``<!--p WHERE-->`` (a paper's own number)."""
+    from bench.paper_claims import CLAIMS
+    from bench.results import Store
+
+    store = Store(REPO / "leaderboards" / "results")
+    blocks = _checked_blocks(README)
+    assert blocks, "the README has no checked-numbers block"
+    checked = 0
+    for block in blocks:
+        bare = _ANNOTATED.sub("", block)
+        loose = re.findall(r"(?<![\w@.\[-])\d+\.\d+(?![\w\]])", bare)
+        assert not loose, f"numbers without a source in a checked block: {loose}"
+        for shown, kind, ref in _ANNOTATED.findall(block):
+            if kind == "p":       # a paper's number: one of the claims bench/paper_claims.py transcribes
+                digits = len(shown.split(".")[1]) if "." in shown else 0
+                assert any(f"{c.value:.{digits}f}" == shown for c in CLAIMS), f"{shown} ({ref}) is no paper claim"
+                continue
+            stem, metric = ref.split()
+            metric, _, field = metric.partition(":")
+            rec = store.get(stem)
+            assert rec is not None, f"{shown}: no record {stem}"
+            value = getattr(rec.metric(metric), field or "value")
+            digits = len(shown.split(".")[1]) if "." in shown else 0
+            assert f"{value:.{digits}f}" == shown, f"README says {shown}, {stem} {metric} {field} is {value}"
+            checked += 1
+    assert checked >= 10
