@@ -156,7 +156,7 @@ def _cmd_grid(args) -> int:
         if not args.methods or not args.datasets:
             raise ConfigError("bench grid needs --suite NAME, or --methods and --datasets")
         cells = expand(args.methods.split(","), args.datasets.split(","),
-                       seeds=[int(s) for s in args.seeds.split(",")], task=args.task, split=args.split,
+                       seeds=_seed_list(args.seeds), task=args.task, split=args.split,
                        limit=args.limit)
     console = _console()
     counts = {"ran": 0, "skipped": 0, "failed": 0}
@@ -270,14 +270,14 @@ def _cmd_latency_check(args) -> int:
 
 def _load_record(store, run: str):
     from bench.errors import StoreError
-    from bench.results import record_from_json
+    from bench.results import read_record
 
     path = Path(run)
     if not path.is_file():
         path = store.records_dir / (run if run.endswith(".json") else f"{run}.json")
     if not path.is_file():
         raise StoreError(f"no run record {run!r} (give a record file or a cell name from {store.records_dir})")
-    return path, record_from_json(path.read_text(), path)
+    return path, read_record(path)
 
 
 def _cmd_export(args) -> int:
@@ -328,7 +328,8 @@ def _cmd_leaderboard(args) -> int:
     from bench.results import Store
 
     store = Store(args.store)
-    out = Path(args.out) if args.out else store.root.parent
+    # default: leaderboards/ for the committed store, else a leaderboards/ folder inside the store given
+    out = Path(args.out) if args.out else (store.root.parent if args.store is None else store.root / "leaderboards")
     console = _console()
     if args.print:
         from rich.console import Console
@@ -365,17 +366,26 @@ def _cmd_regress(args) -> int:
         console.print(f"baseline {baseline} now tracks {n} metrics from {store.root}")
         return 0
     findings = compare(store, baseline)
-    table = Table("cell", "metric", "baseline", "current", "tolerance", "status", title=f"regression gate: {baseline}")
-    for f in findings:
-        colour = {"ok": "green", "improved": "cyan", "regressed": "bold red", "missing": "bold red"}[f.status]
-        table.add_row(f.cell, f.metric, f"{f.baseline:.6g}", "–" if f.current is None else f"{f.current:.6g}",
-                      f"{f.tolerance:.3g} ({f.direction} is better)", f"[{colour}]{f.status}[/{colour}]")
-    console.print(table)
     failed = [f for f in findings if f.failed]
+    shown = findings if args.verbose else failed
+    if shown:
+        table = Table("cell", "metric", "baseline", "current", "tolerance", "status",
+                      title=f"regression gate: {baseline}")
+        for f in shown:
+            colour = "bold red" if f.failed else {"ok": "green", "improved": "cyan"}.get(f.status, "white")
+            table.add_row(escape(f.cell), escape(f.metric), f"{f.baseline:.6g}",
+                          "–" if f.current is None else f"{f.current:.6g}", f"{f.tolerance:.3g} ({f.direction} is better)",
+                          f"[{colour}]{f.status}[/{colour}]")
+        console.print(table)
+    for note in dict.fromkeys(f.note for f in failed if f.note):
+        console.print(f"[bold red]{escape(note)}[/bold red]", soft_wrap=True)
     if failed:
-        console.print(f"[bold red]{len(failed)} tracked metric(s) regressed or are missing[/bold red]")
+        console.print(f"[bold red]{len(failed)} of {len(findings)} tracked metric(s) regressed, are missing or "
+                      f"unreadable[/bold red]")
         return 1
-    console.print(f"[green]all {len(findings)} tracked metrics within tolerance[/green]")
+    improved = sum(f.status == "improved" for f in findings)
+    console.print(f"[green]all {len(findings)} tracked metrics within tolerance[/green]"
+                  + (f" ({improved} improved)" if improved else "") + ("" if args.verbose else "; --verbose lists them"))
     return 0
 
 
@@ -464,7 +474,7 @@ def _cmd_sweep_sensors(args) -> int:
     t0 = time.perf_counter()
     result = sweep_sensors(episodes, methods, dataset=args.dataset, dataset_revision=ds.revision,
                            noise=_numbers(args.noise, "--noise"), drift=_numbers(args.drift, "--drift"),
-                           seeds=_numbers(args.seeds, "--seeds", int),
+                           seeds=tuple(_seed_list(args.seeds)),
                            reference=args.reference, progress=True)
     written = write_outputs(result, Path(args.out), time.perf_counter() - t0)
     console = _console()
@@ -476,8 +486,42 @@ def _cmd_sweep_sensors(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line error: ``error: ...`` and exit 2 (``bench CMD --help`` for usage)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        print(f"error: {self.prog}: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def _seed_list(text: str, flag: str = "--seeds") -> list[int]:
+    """``"0,1,2"`` -> ``[0, 1, 2]``: non-negative integers, at least one, no repeats."""
+    values = _numbers(text, flag, int)
+    if not values:
+        raise ConfigError(f"{flag} takes comma-separated integers >= 0, got {text!r}")
+    if any(v < 0 for v in values) or len(set(values)) != len(values):
+        raise ConfigError(f"{flag} takes distinct integers >= 0, got {text!r}")
+    return list(values)
+
+
+def _store_path(text: str | None) -> str | None:
+    if text is not None and not text.strip():
+        raise ConfigError("--store expects a folder path, got an empty string")
+    return text
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="bench", description="hri-bench: benchmark harness for perceiving people in HRI")
+    p = _Parser(prog="bench", description="hri-bench: benchmark harness for perceiving people in HRI")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     ls = sub.add_parser("ls", help="list registered datasets, baselines, metrics or tasks")
@@ -493,7 +537,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("dataset")
     run.add_argument("--task", default=None, help="task (default: the method's only task)")
     run.add_argument("--split", default=None, help="split protocol (default: the task's)")
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--seed", type=_seed, default=0)
     run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
     run.add_argument("--preset", default=None, help="a config preset of the method, e.g. full (the paper's sizes)")
     run.add_argument("--pretrain-on", default=None, metavar="DATASET[:SPLIT]",
@@ -557,7 +601,7 @@ def _parser() -> argparse.ArgumentParser:
 
     lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
     lb.add_argument("--store", default=None)
-    lb.add_argument("--out", default=None, help="output folder (default: the store's parent)")
+    lb.add_argument("--out", default=None, help="output folder (default: leaderboards/ for the committed store, else STORE/leaderboards)")
     lb.add_argument("--print", action="store_true", help="print the tables instead of writing files")
     lb.set_defaults(fn=_cmd_leaderboard)
 
@@ -565,6 +609,7 @@ def _parser() -> argparse.ArgumentParser:
     rg.add_argument("--store", default=None)
     rg.add_argument("--baseline", default=None, help="baseline JSON (default leaderboards/baseline.json)")
     rg.add_argument("--update", action="store_true", help="rewrite the baseline from the store")
+    rg.add_argument("--verbose", action="store_true", help="list every tracked metric, not only the failing ones")
     rg.set_defaults(fn=_cmd_regress)
 
     sw = sub.add_parser("sweep-sensors", help="fusion: re-simulate the delayed stream over noise levels and "
@@ -598,7 +643,7 @@ def _parser() -> argparse.ArgumentParser:
     syn.add_argument("--out", required=True, help="a new folder")
     syn.add_argument("--subjects", type=int, default=4)
     syn.add_argument("--reps", type=int, default=2)
-    syn.add_argument("--seed", type=int, default=0)
+    syn.add_argument("--seed", type=_seed, default=0)
     syn.set_defaults(fn=_cmd_synth)
 
     sc = sub.add_parser("score", help="score standard files, e.g. COCO keypoint GT and results JSON")
@@ -613,6 +658,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if hasattr(args, "store"):
+            _store_path(args.store)
         return args.fn(args)
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bench.errors import ConfigError
-from bench.results import Store, record_from_json
+from bench.results import Store, read_record
 from bench.types import RunRecord
 
 __all__ = ["Difference", "CellCheck", "compare_records", "compare_paths", "check_paths", "tolerance"]
@@ -55,7 +55,7 @@ def _load(path: Path) -> dict[str, RunRecord]:
         return recs
     if not path.is_file():
         raise ConfigError(f"{path}: no such record or store")
-    return {path.stem: record_from_json(path.read_text(), path)}
+    return {path.stem: read_record(path)}
 
 
 def compare_records(a: RunRecord, b: RunRecord, cell: str = "") -> list[Difference]:

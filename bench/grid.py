@@ -13,6 +13,7 @@ separate, cheap step over the store.
 from __future__ import annotations
 
 import os
+import re
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
@@ -67,7 +68,9 @@ def _record_failure(store: Store, outcome: CellOutcome) -> None:
     c = outcome.cell
     name = (f"{c.task or 'auto'}__{c.dataset}__{c.split or 'default'}__{c.method}__seed{c.seed}"
             + (f"__{c.preset}" if c.preset else "") + (f"__pre-{c.pretrain.replace(':', '-')}" if c.pretrain else "")
-            + ".json")
+            + (f"__limit{c.limit}" if c.limit is not None else ""))
+    # names come from the command line: only [A-Za-z0-9._-] reach the file name, so it stays in failures/
+    name = re.sub(r"\.\.+", "_", re.sub(r"[^A-Za-z0-9._-]", "_", name)).lstrip(".")[:200] + ".json"
     blob = json.dumps({"cell": asdict(c), "error": outcome.error}, indent=2, sort_keys=True) + "\n"
     atomic_write_bytes(store.root / "failures" / name, blob.encode())
 

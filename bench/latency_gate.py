@@ -8,11 +8,13 @@ more than ``ratio`` times the stored one (default 3x: generous, because shared C
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench import safe_io
 from bench.errors import ConfigError
 from bench.provenance import cpu_model
 from bench.results import atomic_write_bytes
@@ -36,11 +38,16 @@ def fingerprint() -> dict[str, object]:
 
 
 def _medians(bench_json: Path) -> dict[str, float]:
+    raw = safe_io.read_json(bench_json, error=safe_io.file_error(ConfigError))
     try:
-        raw = json.loads(bench_json.read_text())
-        return {b["fullname"]: float(b["stats"]["median"]) * 1000.0 for b in raw["benchmarks"]}
-    except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ConfigError(f"{bench_json}: expected a pytest-benchmark JSON file ({exc})") from None
+        out = {str(b["fullname"]): float(b["stats"]["median"]) * 1000.0 for b in raw["benchmarks"]}
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise ConfigError(f"{bench_json}: expected a pytest-benchmark JSON file ({type(exc).__name__}: "
+                          f"{str(exc)[:100]})") from None
+    bad = [k for k, v in out.items() if not math.isfinite(v) or v < 0]
+    if bad:
+        raise ConfigError(f"{bench_json}: benchmark {bad[0]}: expected a finite median time")
+    return out
 
 
 def update(bench_json: Path, baseline: Path = DEFAULT_LATENCY_BASELINE) -> int:
@@ -54,10 +61,13 @@ def check(bench_json: Path, baseline: Path = DEFAULT_LATENCY_BASELINE, *,
     """(machine matches, findings). Findings are computed either way; only a match may fail the gate."""
     if ratio <= 1:
         raise ConfigError(f"--ratio must be above 1, got {ratio}")
-    try:
-        base = json.loads(baseline.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{baseline}: no latency baseline; create one with `bench latency-check FILE --update`") from None
+    if not baseline.exists():
+        raise ConfigError(f"{baseline}: no latency baseline; create one with `bench latency-check FILE --update`")
+    base = safe_io.read_json(baseline, error=safe_io.file_error(ConfigError))
+    if not isinstance(base, dict) or not isinstance(base.get("median_ms"), dict) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in base["median_ms"].values()):
+        raise ConfigError(f"{baseline}: expected {{'median_ms': {{NAME: milliseconds}}, 'machine': {{...}}}}")
     current = _medians(bench_json)
     findings = []
     for name, ms in sorted(current.items()):

@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.errors import ConfigError
 from bench.paper_claims import claims_for
 from bench.results import Store, atomic_write_bytes
 from bench.tasks import TASKS
@@ -266,6 +267,11 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     from bench.leaderboard_html import render_html
     from bench.plots import draw_all
 
+    readme = out_dir / "README.md"
+    ours = readme.is_file() and readme.read_bytes()[: len(HEADER)] == HEADER.encode()
+    if readme.exists() and not ours:
+        raise ConfigError(f"{out_dir}: holds a README.md that bench leaderboard did not write; choose another --out "
+                          "(it writes README.md, index.html, CSVs and plots there, and removes its stale ones)")
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
     df = store.frame()
@@ -278,19 +284,19 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}, extras) if not df.empty else {}
     written = []
     keep_csv = {f"{t.slug}.csv" for t in tabs}
-    for old in out_dir.glob("*__*.csv"):
-        if old.name not in keep_csv:
-            old.unlink()
     keep_png = {p for paths in plots.values() for p in paths}
-    for old in (out_dir / "plots").glob("*.png") if (out_dir / "plots").is_dir() else []:
-        if old not in keep_png:
-            old.unlink()
+    if ours:   # only a folder this command wrote before has stale files of its own to remove
+        for old in out_dir.glob("*__*.csv"):
+            if old.name not in keep_csv:
+                old.unlink()
+        for old in (out_dir / "plots").glob("*.png") if (out_dir / "plots").is_dir() else []:
+            if old not in keep_png:
+                old.unlink()
     for t in tabs:
         path = out_dir / f"{t.slug}.csv"
         atomic_write_bytes(path, t.csv.encode())
         written.append(path)
     written += sorted(keep_png)
-    readme = out_dir / "README.md"
     atomic_write_bytes(readme, render_markdown(tabs, plots, out_dir).encode())
     page = out_dir / "index.html"
     claims = {task: _claims_html(task) for task in {t.task for t in tabs}}

@@ -12,9 +12,11 @@ tracked cell missing from the store, or a tracked metric missing from its record
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench import safe_io
 from bench.errors import ConfigError, StoreError
 from bench.results import Store, atomic_write_bytes
 
@@ -29,26 +31,22 @@ ABSOLUTE_TOLERANCE = 1e-6   # ... but never less than this
 class Finding:
     cell: str
     metric: str
-    status: str              # "ok", "improved", "regressed", "missing"
+    status: str              # "ok", "improved", "regressed", "missing", "unreadable", "not finite"
     baseline: float | None
     current: float | None
     tolerance: float | None
     direction: str | None
+    note: str = ""           # why, for "unreadable" (the record's error) and "missing"
 
     @property
     def failed(self) -> bool:
-        return self.status in ("regressed", "missing")
+        return self.status in ("regressed", "missing", "unreadable", "not finite")
 
 
 def _load_baseline(path: Path) -> dict:
-    try:
-        raw = json.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no baseline; create one with `bench regress --update`") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: baseline is not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{path}:{exc.lineno}: baseline is not valid JSON ({exc.msg})") from None
+    if not path.exists():
+        raise ConfigError(f"{path}: no baseline; create one with `bench regress --update`")
+    raw = safe_io.read_json(path, error=safe_io.file_error(ConfigError))
     if not isinstance(raw, dict) or raw.get("schema_version") != 1 or not isinstance(raw.get("cells"), dict):
         raise ConfigError(f"{path}: expected {{'schema_version': 1, 'cells': {{...}}}}")
     for cell, metrics in raw["cells"].items():
@@ -58,7 +56,7 @@ def _load_baseline(path: Path) -> dict:
             ok = (isinstance(entry, dict) and {"value", "direction", "tolerance"} <= set(entry)
                   and entry["direction"] in ("lower", "higher")
                   and all(isinstance(entry[k], (int, float)) and not isinstance(entry[k], bool)
-                          and entry[k] == entry[k] for k in ("value", "tolerance"))
+                          and math.isfinite(entry[k]) for k in ("value", "tolerance"))
                   and entry["tolerance"] >= 0)
             if not ok:
                 raise ConfigError(f"{path}: cells.{cell}.{metric} needs value, direction lower|higher and "
@@ -70,19 +68,27 @@ def compare(store: Store, baseline_path: Path = DEFAULT_BASELINE) -> list[Findin
     baseline = _load_baseline(baseline_path)
     findings = []
     for cell in sorted(baseline["cells"]):
+        problem = ""
         try:
             rec = store.get(cell)
-        except StoreError:
-            rec = None
+        except StoreError as exc:        # a corrupt record fails the gate, named, instead of passing as absent
+            rec, problem = None, str(exc)
         for metric in sorted(baseline["cells"][cell]):
             entry = baseline["cells"][cell][metric]
             base, tol, direction = float(entry["value"]), float(entry["tolerance"]), entry["direction"]
+            if problem:
+                findings.append(Finding(cell, metric, "unreadable", base, None, tol, direction, problem))
+                continue
             try:
                 current = rec.metric(metric).value if rec is not None else None
             except KeyError:
                 current = None
             if current is None:
-                findings.append(Finding(cell, metric, "missing", base, None, tol, direction))
+                note = f"no record {cell} in {store.root}" if rec is None else f"the record has no {metric}"
+                findings.append(Finding(cell, metric, "missing", base, None, tol, direction, note))
+                continue
+            if not math.isfinite(current):
+                findings.append(Finding(cell, metric, "not finite", base, current, tol, direction))
                 continue
             worse = current - base if direction == "lower" else base - current
             status = "regressed" if worse > tol else ("improved" if worse < -tol else "ok")

@@ -17,7 +17,9 @@ import fcntl
 import hashlib
 import io
 import json
+import math
 import os
+import re
 import tempfile
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -26,10 +28,11 @@ from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
+from bench import safe_io
 from bench.errors import StoreError
 from bench.types import LatencyStats, MetricValue, Prediction, RunRecord
 
-__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "record_to_json", "record_from_json",
+__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "record_to_json", "record_from_json", "read_record",
            "atomic_write_bytes", "remove_stale_temporaries"]
 
 SCHEMA_VERSION = 1
@@ -95,15 +98,69 @@ def record_to_json(record: RunRecord) -> str:
     return json.dumps(asdict(record), indent=2, sort_keys=True, allow_nan=False) + "\n"
 
 
-def record_from_json(text: str, path: Path) -> RunRecord:
-    try:
-        raw = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise StoreError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from None
+_STORE_ERROR = safe_io.file_error(StoreError)
+
+
+def _validate(raw: dict, path: Path) -> None:
+    """The types a record's readers rely on, so a mistyped field is one StoreError naming it."""
+    def bad(where: str, expected: str, found: object) -> StoreError:
+        return StoreError(f"{path}: {where}: expected {expected}, found {type(found).__name__} "
+                          f"{str(found)[:60]!r}")
+
+    number = (int, float)
+    for field, kind in (("key", dict), ("provenance", dict), ("predictions", dict), ("metrics", list)):
+        if not isinstance(raw.get(field), kind):
+            raise bad(field, "an object" if kind is dict else "a list", raw.get(field))
+    for field in ("config", "complexity", "extras", "latency"):
+        if raw.get(field) is not None and not isinstance(raw[field], dict):
+            raise bad(field, "an object", raw[field])
+    for field in ("task", "dataset", "split", "method", "dataset_revision"):
+        if not isinstance(raw["key"].get(field), str):
+            raise bad(f"key.{field}", "a string", raw["key"].get(field))
+    if isinstance(raw["key"].get("seed"), bool) or not isinstance(raw["key"].get("seed"), int):
+        raise bad("key.seed", "an integer", raw["key"].get("seed"))
+    for field in ("path", "sha256"):
+        if not isinstance(raw["predictions"].get(field), str):
+            raise bad(f"predictions.{field}", "a string", raw["predictions"].get(field))
+    for i, m in enumerate(raw["metrics"]):
+        if not isinstance(m, dict):
+            raise bad(f"metrics[{i}]", "an object", m)
+        for field, kinds in (("name", str), ("unit", str), ("value", number)):
+            if isinstance(m.get(field), bool) or not isinstance(m.get(field), kinds):
+                raise bad(f"metrics[{i}].{field}", "a number" if kinds is number else "a string", m.get(field))
+        if m.get("direction") not in ("lower", "higher"):
+            raise bad(f"metrics[{i}].direction", "'lower' or 'higher'", m.get("direction"))
+        for field in ("ci_low", "ci_high"):
+            if m.get(field) is not None and (isinstance(m[field], bool) or not isinstance(m[field], number)):
+                raise bad(f"metrics[{i}].{field}", "a number or null", m[field])
+        if not math.isfinite(m["value"]):
+            raise bad(f"metrics[{i}].value", "a finite number", m["value"])
+    for field, value in (raw.get("latency") or {}).items():
+        if field == "what":
+            if not isinstance(value, str):
+                raise bad("latency.what", "a string", value)
+        elif isinstance(value, bool) or not isinstance(value, number) or not math.isfinite(value):
+            raise bad(f"latency.{field}", "a finite number", value)
+    for field, value in (raw.get("complexity") or {}).items():
+        if isinstance(value, bool) or not isinstance(value, number) or not math.isfinite(value):
+            raise bad(f"complexity.{field}", "a finite number", value)
+    if not isinstance(raw.get("n_episodes"), int) or isinstance(raw.get("n_episodes"), bool):
+        raise bad("n_episodes", "an integer", raw.get("n_episodes"))
+    for i, m in enumerate(raw["metrics"]):
+        if m.get("n") is not None and (isinstance(m["n"], bool) or not isinstance(m["n"], int)):
+            raise bad(f"metrics[{i}].n", "an integer", m["n"])
+        for field in ("protocol", "unit_of_analysis"):
+            if m.get(field) is not None and not isinstance(m[field], str):
+                raise bad(f"metrics[{i}].{field}", "a string", m[field])
+
+
+def record_from_json(text: str | bytes, path: Path) -> RunRecord:
+    raw = safe_io.parse_json(text, path, error=_STORE_ERROR)
     if not isinstance(raw, dict):
         raise StoreError(f"{path}: expected a JSON object, found {type(raw).__name__}")
     if raw.get("schema_version") != SCHEMA_VERSION:
         raise StoreError(f"{path}: expected schema_version {SCHEMA_VERSION}, found {raw.get('schema_version')!r}")
+    _validate(raw, path)
     try:
         metrics = tuple(MetricValue(**m) for m in raw["metrics"])
         latency = LatencyStats(**raw["latency"]) if raw.get("latency") else None
@@ -113,15 +170,17 @@ def record_from_json(text: str, path: Path) -> RunRecord:
             config=raw.get("config", {}), synthetic=bool(raw["synthetic"]), n_episodes=int(raw["n_episodes"]),
             extras=raw.get("extras", {}),
         )
-    except (KeyError, TypeError) as exc:
-        raise StoreError(f"{path}: record is missing or has a malformed field ({exc})") from None
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise StoreError(f"{path}: record is missing or has a malformed field ({str(exc)[:200]})") from None
 
 
 def _text(path: Path) -> str:
-    try:
-        return path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise StoreError(f"{path}: run record is not UTF-8 text (byte {exc.start})") from None
+    return safe_io.read_text(path, kind="json", error=_STORE_ERROR)
+
+
+def read_record(path: Path) -> RunRecord:
+    """The run record at ``path`` (a regular file within the JSON size limit; StoreError naming it if not)."""
+    return record_from_json(_text(Path(path)), Path(path))
 
 
 def _npz_bytes(predictions: Iterable[Prediction]) -> bytes:
@@ -152,8 +211,22 @@ class Store:
     def record_path(self, stem: str) -> Path:
         return self.records_dir / f"{stem}.json"
 
-    def predictions_path(self, stem: str) -> Path:
-        return self.root / "predictions" / f"{stem}.npz"
+    def predictions_path(self, stem: str, sha256: str | None = None) -> Path:
+        """``predictions/<stem>.<first 12 hex of the hash>.npz``: a new run's predictions never overwrite the
+        file the stored record points at, so a record and its predictions change together or not at all."""
+        return self.root / "predictions" / (f"{stem}.npz" if sha256 is None else f"{stem}.{sha256[:12]}.npz")
+
+    def _check_root(self) -> None:
+        if self.root.exists() and not self.root.is_dir():
+            raise StoreError(f"{self.root}: the store must be a folder, found a file (--store DIR)")
+
+    def _write(self, path: Path, data: bytes) -> None:
+        self._check_root()
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as exc:      # disk full, read-only, permissions: the previous file is left as it was
+            raise StoreError(f"{path}: cannot write ({exc.strerror or exc}); the store keeps its previous "
+                             "record") from None
 
     @contextmanager
     def lock(self, stem: str) -> Iterator[None]:
@@ -161,9 +234,15 @@ class Store:
 
         It also clears temporaries orphaned by killed writers, which only a lock holder may safely do.
         """
+        self._check_root()
         lock_dir = self.root / "locks"
-        lock_dir.mkdir(parents=True, exist_ok=True)
-        with open(lock_dir / f"{stem}.lock", "a+") as fh:
+        try:
+            lock_dir.mkdir(parents=True, exist_ok=True)
+            fh = open(lock_dir / f"{stem}.lock", "a+")
+        except OSError as exc:
+            raise StoreError(f"{lock_dir}: cannot take the cell lock ({exc.strerror or exc}); the store must be a "
+                             "writable folder") from None
+        with fh:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
             try:
                 remove_stale_temporaries(self.records_dir)
@@ -187,32 +266,40 @@ class Store:
         return rec is not None and dict(rec.key) == dict(key)
 
     def write_predictions(self, stem: str, predictions: Iterable[Prediction]) -> dict[str, str]:
+        """Write a run's predictions beside (never over) the stored record's; ``{"path", "sha256"}``."""
         data = _npz_bytes(predictions)
-        path = self.predictions_path(stem)
-        atomic_write_bytes(path, data)
-        return {"path": str(path.relative_to(self.root)), "sha256": hashlib.sha256(data).hexdigest()}
+        sha = hashlib.sha256(data).hexdigest()
+        path = self.predictions_path(stem, sha)
+        self._write(path, data)
+        return {"path": str(path.relative_to(self.root)), "sha256": sha}
 
     def write_record(self, stem: str, record: RunRecord) -> Path:
+        """Replace the record of ``stem`` atomically, then remove the predictions files it no longer points at."""
         path = self.record_path(stem)
-        atomic_write_bytes(path, record_to_json(record).encode())
+        self._write(path, record_to_json(record).encode())
+        keep = self.root / record.predictions["path"]
+        for old in (self.root / "predictions").glob(f"{stem}*.npz"):
+            tag = old.name[len(stem):-len(".npz")]     # "" (a store written before hashed names) or ".<hash12>"
+            if old != keep and (tag == "" or re.fullmatch(r"\.[0-9a-f]{12}", tag)):
+                old.unlink(missing_ok=True)
         return path
 
     def load_predictions(self, record: RunRecord) -> list[Prediction]:
         """The stored predictions of ``record``, checked against the hash the record holds."""
         path = self.root / record.predictions["path"]
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise StoreError(f"{path}: cannot read predictions ({exc.strerror})") from None
+        data = safe_io.read_bytes(path, kind="npz", error=_STORE_ERROR)
         if hashlib.sha256(data).hexdigest() != record.predictions["sha256"]:
             raise StoreError(f"{path}: predictions do not match the hash in their record")
-        with np.load(io.BytesIO(data), allow_pickle=False) as z:
-            labels = json.loads(str(z["labels_json"]))
-            groups: dict[int, dict[str, np.ndarray]] = {}
-            for name in z.files:
+        z = safe_io.npz_from_bytes(data, path, error=_STORE_ERROR)   # the hash matched: corrupt only if written so
+        labels = safe_io.parse_json(str(z.get("labels_json", "{}")), path, error=_STORE_ERROR)
+        groups: dict[int, dict[str, np.ndarray]] = {}
+        try:
+            for name in z:
                 if "/" in name:
                     i, field = name.split("/", 1)
                     groups.setdefault(int(i), {})[field] = z[name]
+        except ValueError:
+            raise StoreError(f"{path}: unexpected array name {name!r} in stored predictions") from None
         out = []
         for i in sorted(groups):
             g = groups[i]

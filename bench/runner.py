@@ -141,10 +141,18 @@ def _config(method_cls: type[Method], preset: str | None):
     """The method's default config, or a named preset such as ``full`` (the paper's sizes)."""
     if preset is None:
         return None
-    factory = getattr(method_cls.Config, preset, None)
-    if not callable(factory):
-        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r}")
-    return factory()
+    presets = _presets(method_cls)
+    if preset not in presets:
+        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r} (presets: "
+                          f"{', '.join(presets) or 'none'})")
+    return getattr(method_cls.Config, preset)()
+
+
+def _presets(method_cls: type[Method]) -> list[str]:
+    """The config presets of a method: the public classmethods its Config class itself defines."""
+    cfg = method_cls.Config
+    return sorted(name for klass in getattr(cfg, "__mro__", (cfg,)) if klass is not object
+                  for name, value in vars(klass).items() if isinstance(value, classmethod) and not name.startswith("_"))
 
 
 def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
@@ -171,7 +179,8 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
         "inputs_hash": impl.inputs_hash(), "limit": limit,
         **({"preset": preset} if preset else {}),   # only presets change the key: default configs keep theirs
     }
-    stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed) + (f"__{preset}" if preset else "")
+    stem = (cell_stem(task_name, dataset, split_name, method_cls.name, seed) + (f"__{preset}" if preset else "")
+            + (f"__limit{limit}" if limit is not None else ""))   # a --limit run never replaces the full cell
     pre_eps = None
     if pretrain is not None:
         pre_eps, entry, tag = _pretrain_plan(pretrain, dataset)   # --data-root is the tested set's
@@ -198,6 +207,8 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     t_start = time.perf_counter()
     store = store if isinstance(store, Store) else Store(store)
     plan = _plan(method, dataset, task, split, seed, limit, data_root, preset, pretrain)
+    if not force and store.matches(plan.stem, plan.key):   # stored already: no lock needed (a read-only store works)
+        return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
     with store.lock(plan.stem):
         if not force and store.matches(plan.stem, plan.key):
             return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]

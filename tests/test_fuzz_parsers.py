@@ -100,6 +100,8 @@ CASES = [
     ("dlsam", lambda r: sorted(r.glob("*.pkl"))[0]),
     ("aistpp", lambda r: sorted((r / "keypoints3d").glob("*.pkl"))[0]),
     ("aistpp", lambda r: r / "splits" / "crossmodal_train.txt"),
+    ("cad60", lambda r: sorted((r / "truth").glob("*.npz"))[0]),            # the simulator's truth sidecar
+    ("gestures", lambda r: sorted((r / "mocap").glob("*.npz"))[0]),         # mocap arrays
 ]
 
 
@@ -168,3 +170,66 @@ def test_mutated_regression_baselines_raise_a_config_error(tmp_path_factory, m):
         compare(Store(base / "store"), base / "baseline.json")
     except BenchError as exc:
         assert str(exc).strip()
+
+
+# JSON of any shape where a run record is expected: nested containers, huge integers, odd scalars.
+_JSON = st.recursive(st.none() | st.booleans() | st.integers(min_value=-(10**30), max_value=10**30)
+                     | st.floats(allow_nan=False) | st.text(max_size=8),
+                     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4),
+                     max_leaves=20)
+
+
+@FUZZ
+@given(st.data())
+def test_records_of_any_json_shape_load_or_raise_a_store_error(tmp_path_factory, data):
+    """A stored record with any field replaced by any JSON value: it loads, or one StoreError names it."""
+    import json
+
+    from bench.errors import StoreError
+    from bench.results import record_from_json
+
+    base = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / "results" / "records"
+                       / "fusion__aistpp__all__ekf__seed0.json").read_text())
+    field = data.draw(st.sampled_from(sorted(base) + ["metrics.0", "key.seed", "predictions.path", "latency.p50_ms"]))
+    doc, parts = base, field.split(".")
+    for part in parts[:-1]:
+        doc = doc[int(part)] if isinstance(doc, list) else doc[part]
+    doc[int(parts[-1]) if isinstance(doc, list) else parts[-1]] = data.draw(_JSON)
+    try:
+        record_from_json(json.dumps(base), Path("r.json"))
+    except StoreError as exc:
+        assert "r.json" in str(exc)
+
+
+@pytest.mark.parametrize("k", range(6))
+def test_an_io_fault_at_any_write_of_a_cell_loses_nothing(k, tmp_path, monkeypatch):
+    """The k-th file write of a re-run fails (disk full): one StoreError, and the store still holds the
+    previous record with matching predictions."""
+    import errno
+
+    from bench import results
+    from bench.errors import StoreError
+    from bench.results import Store
+    from bench.runner import run_cell
+
+    store = Store(tmp_path / "store")
+    run_cell("hold-last", "aistpp", store=store)
+    stem = "fusion__aistpp__all__hold-last__seed0"
+    before = store.record_path(stem).read_bytes()
+    real, calls = results.atomic_write_bytes, []
+
+    def faulty(path, data):
+        calls.append(path)
+        if len(calls) == k + 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(path, data)
+
+    monkeypatch.setattr(results, "atomic_write_bytes", faulty)
+    try:
+        run_cell("hold-last", "aistpp", store=store, force=True)
+    except StoreError as exc:
+        assert "No space left on device" in str(exc)
+        assert store.record_path(stem).read_bytes() == before
+    monkeypatch.setattr(results, "atomic_write_bytes", real)
+    rec = store.get(stem)
+    assert store.load_predictions(rec)            # whatever happened, the record's predictions match its hash

@@ -47,7 +47,7 @@ def test_failed_write_keeps_the_old_record(store, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(StoreError, match="disk full"):      # one clear error, the old record intact
         run_cell("hold-last", "aistpp", store=store, force=True)
     monkeypatch.undo()
     assert res.path.read_bytes() == before
@@ -59,7 +59,7 @@ def test_corrupt_record_is_a_store_error(tmp_path):
     p = tmp_path / "records" / "x.json"
     p.parent.mkdir(parents=True)
     p.write_text('{"schema_version": 1,\n "key": ')
-    with pytest.raises(StoreError, match=r"x.json:2: not valid JSON"):
+    with pytest.raises(StoreError, match=r"x.json:2: invalid JSON"):
         Store(tmp_path).records()
     p.write_text('{"schema_version": 99}')
     with pytest.raises(StoreError, match="expected schema_version 1"):

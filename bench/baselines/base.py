@@ -78,7 +78,13 @@ class Method:
         Path(path).write_text(json.dumps(self.config_dict(), sort_keys=True))
 
     def load(self, path: Path) -> None:
-        self.config = config_from_dict(self.Config, json.loads(Path(path).read_text()))
+        from bench import safe_io
+        from bench.errors import MethodError
+
+        values = safe_io.read_json(path, error=safe_io.file_error(MethodError))
+        if not isinstance(values, dict):
+            raise MethodError(f"{path}: expected a JSON object of config values, found {type(values).__name__}")
+        self.config = config_from_dict(self.Config, values)
 
     def config_dict(self) -> dict[str, Any]:
         return asdict(self.config) if is_dataclass(self.config) else {}

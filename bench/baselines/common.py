@@ -7,7 +7,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["checkpoint_dir", "deterministic_torch", "save_checkpoint", "load_checkpoint"]
+__all__ = ["checkpoint_dir", "deterministic_torch", "save_checkpoint", "load_checkpoint", "load_cached",
+           "set_aside"]
 
 
 def checkpoint_dir() -> Path:
@@ -52,9 +53,51 @@ def load_checkpoint(path: Path, name: str, version: str) -> dict:
 
     from bench.errors import MethodError
 
-    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    import io
+
+    from bench import safe_io
+
+    data = safe_io.read_bytes(path, kind="checkpoint", error=safe_io.file_error(MethodError))
+    try:
+        blob = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except (Exception, MemoryError) as exc:  # noqa: BLE001 - weights_only refuses code; anything else is corrupt
+        raise MethodError(f"{path}: expected a {name} checkpoint, it is unreadable ({type(exc).__name__}: "
+                          f"{str(exc)[:120]})") from None
+    if not isinstance(blob, dict):
+        raise MethodError(f"{path}: expected a {name} checkpoint (a dict), found {type(blob).__name__}")
     if "name" in blob and blob["name"] != name:
         raise MethodError(f"{path}: expected a {name} checkpoint, got {blob['name']!r}")
     if blob.get("version") != version:
         raise MethodError(f"{path}: checkpoint of {name} version {blob.get('version')}, expected {version}")
     return blob
+
+
+def set_aside(path: Path, why: BaseException) -> Path:
+    """Rename an unreadable cache file to ``<name>.corrupt`` (kept for inspection, never read again) and say so
+    on stderr; the caller then recomputes it."""
+    import sys
+
+    aside = path.with_name(path.name + ".corrupt")
+    try:
+        os.replace(path, aside)
+    except OSError:
+        pass
+    print(f"warning: cached {path.name} could not be loaded ({type(why).__name__}: {str(why)[:120]}); set aside as "
+          f"{aside.name}, computing it again", file=sys.stderr, flush=True)
+    return aside
+
+
+def load_cached(method, path: Path) -> bool:
+    """Load ``method``'s cached checkpoint at ``path`` into it (``method.load``); True when it did.
+
+    A missing file gives False; a corrupt, truncated or foreign one is set aside (:func:`set_aside`) and gives
+    False, so the caller trains again instead of failing on every run until the file is deleted by hand.
+    """
+    if not path.is_file():
+        return False
+    try:
+        method.load(path)
+    except (Exception, MemoryError) as exc:  # noqa: BLE001 - any failure to read a cache file means: recompute
+        set_aside(path, exc)
+        return False
+    return True

@@ -12,6 +12,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.errors import ConfigError, DatasetError
 from bench.types import Episode
 
@@ -43,25 +44,23 @@ def file_revision(paths: Iterable[Path], base: Path) -> str:
     for p in sorted(paths):
         h.update(str(p.relative_to(base)).encode())
         h.update(b"\0")
-        h.update(p.read_bytes())
+        safe_io.update_hash(h, p)
     return h.hexdigest()[:12]
 
 
 def read_text(path: Path) -> str:
-    """A dataset's text file as str; unreadable or non-UTF-8 files raise DatasetError naming file and line."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read file: {exc.strerror}", path=path) from None
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise DatasetError(f"expected UTF-8 text, found byte 0x{raw[exc.start]:02x}", path=path, line=line) from None
+    """A dataset's text file as str: a regular file within the text size limit, UTF-8 (errors name the file and
+    line, see bench.safe_io)."""
+    return safe_io.read_text(path)
 
 
 class _RestrictedUnpickler(pickle.Unpickler):
-    """Allows numpy arrays and plain containers only; anything else could run code on load."""
+    """Allows numpy arrays and plain containers only; anything else could run code on load.
+
+    Constructors that can be told to allocate (``bytes(n)``, an array of a claimed shape) are checked against
+    ``max_bytes`` (a few times the pickle's own size: a real array's data is in the file), so a tiny pickle
+    cannot exhaust memory.
+    """
 
     _ALLOWED = {
         ("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
@@ -72,20 +71,44 @@ class _RestrictedUnpickler(pickle.Unpickler):
         ("collections", "OrderedDict"), ("_codecs", "encode"),
     }
 
+    def __init__(self, file, *, max_bytes: int, **kwargs):
+        super().__init__(file, **kwargs)
+        self.max_bytes = max_bytes
+
+    def _check(self, n: int, what: str) -> None:
+        if n > self.max_bytes:
+            raise pickle.UnpicklingError(f"refused: {what} would allocate {n} bytes from a "
+                                         f"{self.max_bytes // 4}-byte pickle")
+
     def find_class(self, module: str, name: str):  # noqa: D401 - pickle API
-        if (module, name) in self._ALLOWED:
-            return super().find_class(module, name)
-        raise pickle.UnpicklingError(f"refused to load {module}.{name}")
+        if (module, name) not in self._ALLOWED:
+            raise pickle.UnpicklingError(f"refused to load {module}.{name}")
+        found = super().find_class(module, name)
+        if (module, name) == ("builtins", "bytes"):
+            def guarded_bytes(*args):
+                if args and isinstance(args[0], int):
+                    self._check(args[0], "bytes(n)")
+                return bytes(*args)
+            return guarded_bytes
+        if name == "_reconstruct":
+            def guarded_reconstruct(subtype, shape, dtype):
+                dims = shape if isinstance(shape, tuple) else (shape,)
+                if not all(isinstance(d, int) and d >= 0 for d in dims):
+                    raise pickle.UnpicklingError(f"refused: array shape {shape!r}")
+                itemsize = np.dtype(dtype).itemsize if not isinstance(dtype, bytes) else 1
+                self._check(int(np.prod(dims, dtype=np.float64)) * max(itemsize, 1), "an array")
+                return found(subtype, shape, dtype)
+            return guarded_reconstruct
+        return found
 
 
 def safe_pickle_load(path: Path) -> object:
-    """Load a data pickle with a restricted unpickler (numpy arrays and plain containers only)."""
+    """Load a data pickle with a restricted unpickler (numpy arrays and plain containers only): a regular file
+    within the pickle size limit, whose loading cannot allocate much more than its own size."""
+    data = safe_io.read_bytes(path, kind="pickle")
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read pickle: {exc.strerror}", path=path) from None
-    try:
-        return _RestrictedUnpickler(io.BytesIO(data), encoding="latin1").load()
+        return _RestrictedUnpickler(io.BytesIO(data), encoding="latin1",
+                                    max_bytes=4 * len(data) + (1 << 20)).load()
     except pickle.UnpicklingError as exc:
         if str(exc).startswith("refused"):
             raise DatasetError(f"expected a data pickle of numpy arrays and plain containers: {exc}",
@@ -229,11 +252,10 @@ class Dataset:
             if not path.is_file():
                 out.append(ep)
                 continue
-            try:
-                with np.load(self._read(path), allow_pickle=False) as z:
-                    joints, angles = np.asarray(z["joints3d"]), np.asarray(z["angles"])
-            except (OSError, KeyError, ValueError) as exc:
-                raise DatasetError(f"expected an npz with joints3d and angles ({exc})", path=path) from None
+            z = safe_io.load_npz(self._read(path))
+            if "joints3d" not in z or "angles" not in z:
+                raise DatasetError(f"expected an npz with joints3d and angles, found {sorted(z)}", path=path)
+            joints, angles = z["joints3d"], z["angles"]
             if ep.joints3d is not None and joints.shape != ep.joints3d.shape:
                 raise DatasetError(f"truth joints3d {joints.shape} do not match the episode's {ep.joints3d.shape}",
                                    path=path)

@@ -32,6 +32,7 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
 from bench.errors import ConfigError, DatasetError
 from bench.skeletons import CAD60
@@ -84,12 +85,7 @@ def read_activity_labels(path: Path, *, strict: bool = True,
     line (lines after it are ignored, as the reader stops there). ``strict=False`` is for the shipped sample's
     quirk only: the ``END`` line may be missing and the last line may lack its trailing comma.
     """
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DatasetError(f"cannot read label file: {exc.strerror}", path=path) from None
-    except UnicodeDecodeError as exc:
-        raise DatasetError(f"expected a UTF-8 text label file ({exc.reason} at byte {exc.start})", path=path) from None
+    text = safe_io.read_text(path)
     lines = text.splitlines()
     out: list[tuple[str, str]] = []
     seen: dict[str, int] = {}
@@ -196,10 +192,7 @@ def _parse_skeleton_bytes(path: Path, data: bytes) -> np.ndarray:
 
 def read_skeleton(path: Path) -> CAD60Skeleton:
     """Parse one CAD-60 skeleton file (strict: 171 numbers + trailing comma per line, final ``END``)."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read skeleton file: {exc.strerror}", path=path) from None
+    data = safe_io.read_bytes(path, kind="text")
     table = _parse_skeleton_bytes(path, data)                   # (T, 171)
     t = table.shape[0]
     return CAD60Skeleton(

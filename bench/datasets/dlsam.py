@@ -100,7 +100,9 @@ class DLSAM(Dataset):
     description = "D-LSAM release: Quest 3 upper body + smartphone full body + multi-camera truth (Unity-18, 60 Hz)"
 
     def _load(self) -> list[Episode]:
-        files = sorted(p for p in self.root.iterdir() if p.is_file() and _FILE.match(p.name))
+        # every entry named like a release file is read (a pipe, folder or loop under that name is an error,
+        # not silently skipped)
+        files = sorted(p for p in self.root.iterdir() if _FILE.match(p.name))
         if not files:
             raise DatasetError("expected motion_{daily,dance,sport}({1,2}).pkl files, found none", path=self.root)
         episodes: list[Episode] = []

@@ -26,12 +26,12 @@ from __future__ import annotations
 import csv
 import io
 import json
-import zipfile
 from pathlib import Path
 from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out
 from bench.errors import DatasetError
 from bench.skeletons import LAYOUTS
@@ -50,10 +50,7 @@ _MOCAP_KEYS = {"joints", "angles", "confidence"}
 def _read_meta(path: Path) -> dict[str, object]:
     if not path.is_file():
         raise DatasetError('missing meta.json: expected {"fps": <frames per second>, ...}', path=path)
-    try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"expected a JSON object ({exc})", path=path) from None
+    meta = safe_io.read_json(path)
     if not isinstance(meta, dict):
         raise DatasetError(f"expected a JSON object, found {type(meta).__name__}", path=path)
     unknown = sorted(set(meta) - _META_KEYS)
@@ -75,12 +72,7 @@ def _read_labels(path: Path, gestures: Sequence[str]) -> list[tuple[int, dict[st
     """labels.csv → ``[(line, row, start, end)]``; every check names the line."""
     if not path.is_file():
         raise DatasetError(f"missing labels.csv: expected a CSV with header {','.join(COLUMNS)}", path=path)
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise DatasetError(f"expected UTF-8 text, found byte 0x{raw[exc.start]:02x}", path=path, line=line) from None
+    text = safe_io.read_text(path)
     try:
         rows = list(csv.reader(io.StringIO(text, newline="")))
     except csv.Error as exc:
@@ -124,12 +116,7 @@ def _read_labels(path: Path, gestures: Sequence[str]) -> list[tuple[int, dict[st
 
 
 def _read_mocap(path: Path, num_joints: int) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: np.asarray(z[k]) for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise DatasetError(f"expected a readable .npz of plain arrays ({type(exc).__name__}: {exc})",
-                           path=path) from None
+    arrays = safe_io.load_npz(path)
     unknown = sorted(set(arrays) - _MOCAP_KEYS)
     if unknown or not arrays:
         raise DatasetError(f"expected arrays among {sorted(_MOCAP_KEYS)}, found {sorted(arrays)}", path=path)

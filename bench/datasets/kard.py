@@ -27,6 +27,7 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
 from bench.errors import DatasetError
 from bench.skeletons import KARD15
@@ -94,10 +95,7 @@ def read_joint_file(path: Path) -> np.ndarray:
     the end of the file are allowed). Well-formed files are parsed in one C-level pass; the line-by-line scan
     runs only when that pass refuses the file, to name the bad line (or to read unusual whitespace).
     """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read joint file: {exc.strerror}", path=path) from None
+    data = safe_io.read_bytes(path, kind="text")
     body = data.rstrip()
     if not body:
         raise DatasetError("expected 15 lines of 3 floats per frame, found an empty file", path=path)

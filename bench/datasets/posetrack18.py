@@ -156,7 +156,10 @@ class PoseTrack18(Dataset):
 
     def _load(self) -> list[Episode]:
         episodes: list[Episode] = []
-        files = self._annotation_files() if (self.root / "annotations").is_dir() or not self.clips else []
+        if not (self.root / "annotations").is_dir():
+            raise DatasetError("expected an annotations/ folder (per-video JSON under annotations/<split>/ or one "
+                               "combined JSON); without it no frame is labelled", path=self.root)
+        files = self._annotation_files()
         for path in files:
             episodes += self._videos(self._read(path))
         if self.clips:

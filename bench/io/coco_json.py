@@ -40,22 +40,11 @@ _RES_KEYS = ("image_id", "category_id", "keypoints", "score")
 
 
 def read_json(path: str | PathLike[str]) -> Any:
-    """The parsed JSON of ``path``; DatasetError with the line for unreadable or invalid files."""
-    p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"cannot read the file ({exc.strerror or exc})", path=p) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise DatasetError(f"expected UTF-8 JSON, found an undecodable byte at offset {exc.start}",
-                           path=p, line=line) from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DatasetError(f"invalid JSON: {exc.msg} (column {exc.colno})", path=p, line=exc.lineno) from None
+    """The parsed JSON of ``path``; one DatasetError (with the line where there is one) for a file that is not
+    a regular file, is over the JSON size limit, is not UTF-8 or not valid JSON (bench.safe_io)."""
+    from bench import safe_io
+
+    return safe_io.read_json(path)
 
 
 def _where(what: str, i: int, records: list[Any]) -> str:
@@ -118,7 +107,8 @@ def _numbers(values: list[Any], length: int | None, *, integer: bool, key: str, 
             if not _is_number(x, integer):
                 raise DatasetError(f"{_where(what, i, records)}: {key}[{j}] expected {kind}, found {_short(x)}",
                                    path=path)
-    raise DatasetError(f"{what}s: {key} could not be read as {kind}s", path=path)
+    raise DatasetError(f"{what}s: {key} could not be read as {kind.split(' ', 1)[1]}s (a value out of range?)",
+                       path=path)
 
 
 def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -> CocoKeypointGT:
@@ -142,6 +132,8 @@ def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -
     images = data["images"]
     image_ids = _numbers(_column(images, "id", "image", p), None, integer=True, key="id", what="image",
                          records=images, path=p)
+    if len(np.unique(image_ids)) != len(image_ids):
+        raise DatasetError("an image id is listed twice in 'images'; expected unique image ids", path=p)
 
     anns_all = data["annotations"]
     cat_col = _column(anns_all, "category_id", "annotation", p)
@@ -158,6 +150,12 @@ def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -
 
     cols = {key: _column(anns, key, "annotation", p) for key in _GT_KEYS}
     ann_id = _numbers(cols["id"], None, integer=True, key="id", what="annotation", records=anns, path=p)
+    uniq, first, counts = np.unique(ann_id, return_index=True, return_counts=True)
+    if (counts > 1).any():    # pycocotools keys annotations by id: duplicates silently change what is scored
+        dup = int(uniq[counts > 1][0])
+        where = [i for i, v in enumerate(ann_id) if v == dup][:2]
+        raise DatasetError(f"annotation id {dup} is used twice (annotations {where[0]} and {where[1]}); "
+                           "expected unique annotation ids", path=p)
     image_id = _numbers(cols["image_id"], None, integer=True, key="image_id", what="annotation", records=anns,
                         path=p)
     kp = _numbers(cols["keypoints"], 3 * k, integer=False, key="keypoints", what="annotation", records=anns,

@@ -460,13 +460,13 @@ def export_run_mcap(store, record_path: str | PathLike[str], out_path: str | Pat
     per sequence and delay, ids ``<seq>@100ms``); the CLI (``bench export mcap RUN``) builds them from the
     record's dataset, split and task. Every stored prediction must have its episode.
     """
-    from bench.results import record_from_json
+    from bench.results import read_record
 
     rp = Path(record_path)
     if not rp.is_absolute() and not rp.is_file():
         rp = Path(store.root) / rp
     try:
-        record = record_from_json(rp.read_text(), rp)
+        record = read_record(rp)
     except OSError as exc:
         raise StoreError(f"{rp}: cannot read the run record ({exc.strerror})") from None
     preds = store.load_predictions(record)

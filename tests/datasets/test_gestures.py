@@ -111,7 +111,7 @@ def test_malformed_files(tmp_path):
     with pytest.raises(DatasetError, match="same number of frames"):
         Gestures(tmp_path).episodes()
     (tmp_path / "mocap" / "p01_t01.npz").write_bytes(b"PK\x03\x04 not a zip")
-    with pytest.raises(DatasetError, match=r"p01_t01.npz: expected a readable .npz"):
+    with pytest.raises(DatasetError, match=r"p01_t01.npz: expected an npz archive of numeric arrays"):
         Gestures(tmp_path).episodes()
 
 

@@ -29,6 +29,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.dense_traj.boxes import inside_box, subject_boxes
 from bench.baselines.dense_traj.descriptors import CHANNELS
@@ -36,7 +37,8 @@ from bench.baselines.dense_traj.encodings import Gmm, Pca, bovw, fisher_vector, 
 from bench.baselines.dense_traj.svm import OneVsAllSVM, channel_means, linear_kernel, multichannel_kernel
 from bench.baselines.dense_traj.tracking import DenseTracker, TrackParams, Trajectories, extract, grey_frames
 from bench.baselines.common import checkpoint_dir as cache_dir
-from bench.errors import ConfigError, MethodError
+from bench.baselines.common import load_cached, set_aside
+from bench.errors import BenchError, ConfigError, MethodError
 from bench.results import atomic_write_bytes
 from bench.types import Episode, Prediction
 
@@ -137,7 +139,9 @@ def video_features(ep: Episode, cfg: DenseTrajConfig, *, use_cache: bool = True)
     ident = _identity(ep)
     key = _FRAME_HASHES.get(ident + (cfg.input_scale, cfg.frame_step, cfg.track_params()))
     if use_cache and key is not None and _feature_path(key).is_file():
-        return _load_features(_feature_path(key), cfg), key
+        cached = _load_features(_feature_path(key), cfg)
+        if cached is not None:
+            return cached, key
     frames = _read_frames(ep)
     if not frames:
         raise MethodError(f"episode {ep.id!r}: the video segment has no frames")
@@ -147,7 +151,9 @@ def video_features(ep: Episode, cfg: DenseTrajConfig, *, use_cache: bool = True)
     _FRAME_HASHES[ident + (cfg.input_scale, cfg.frame_step, cfg.track_params())] = key
     path = _feature_path(key)
     if use_cache and path.is_file():
-        return _load_features(path, cfg), key
+        cached = _load_features(path, cfg)
+        if cached is not None:
+            return cached, key
     tr = extract(grey, cfg.track_params(), to_original=width / grey.shape[2], frame_step=cfg.frame_step)
     if use_cache:
         buf = io.BytesIO()
@@ -156,9 +162,14 @@ def video_features(ep: Episode, cfg: DenseTrajConfig, *, use_cache: bool = True)
     return tr, key
 
 
-def _load_features(path: Path, cfg: DenseTrajConfig) -> Trajectories:
-    with np.load(path, allow_pickle=False) as z:
+def _load_features(path: Path, cfg: DenseTrajConfig) -> Trajectories | None:
+    """The cached trajectories at ``path``; None (the file set aside) when they cannot be read."""
+    try:
+        z = safe_io.load_npz(path)
         return Trajectories(z["points"], z["start"], z["scale"], {k: z[f"d_{k}"] for k in CHANNELS})
+    except (BenchError, KeyError) as exc:
+        set_aside(path, exc)
+        return None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -277,8 +288,7 @@ class DenseTrajectories(Method):
         labels = [ep.labels[LABEL] for ep in train]
         fp = hashlib.sha256(json.dumps([[v.key, lab] for v, lab in zip(videos, labels)]).encode()).hexdigest()[:16]
         path = cache_dir() / f"{self.name}-{config_hash(self)}-{fp}-s{self.seed}.npz"
-        if self.use_cache and path.is_file():
-            self.load(path)
+        if self.use_cache and load_cached(self, path):
             self.loaded_from_cache = True
             return
         self._fit_encoders(videos)

@@ -20,7 +20,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import checkpoint_dir, deterministic_torch, load_checkpoint, save_checkpoint
+from bench.baselines.common import checkpoint_dir, deterministic_torch, load_cached, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.detr_cmac.cmac import CurveCMAC
 from bench.baselines.pose_tracker import link_poses, stack_tracks
@@ -184,8 +184,7 @@ class DETRCMAC(Method):
         if bad:
             raise MethodError(f"{self.name}: training videos without frames, joints2d or track_ids: {bad[:3]}")
         path = _cache_path(self.name, config_hash(self), _fingerprint(train), self.seed)
-        if self.use_cache and path.exists():
-            self.load(path)
+        if self.use_cache and load_cached(self, path):
             self.loaded_from_cache = True
             return
         self._train(train)

@@ -21,7 +21,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import load_checkpoint, save_checkpoint
+from bench.baselines.common import load_cached, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.hrnet import train as T
 from bench.errors import ConfigError, MethodError
@@ -170,8 +170,7 @@ class _TopDownHeatmapMethod(Method):
             raise MethodError(f"{self.name}: training episodes mix joint layouts {sorted(layouts)}")
         self._layout = layouts.pop()
         path = T.checkpoint_path(self.name, config_hash(self), T.training_fingerprint(train), self.seed)
-        if self.use_cache and path.exists():
-            self.load(path)
+        if self.use_cache and load_cached(self, path):
             self.loaded_from_cache = True
             return
         import torch

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -76,9 +75,17 @@ def save_npz(path: Path, **arrays: np.ndarray) -> None:
 
 
 def load_npz(path: Path) -> dict[str, np.ndarray] | None:
-    """The arrays of a checkpoint, or None when it is missing or unreadable (then the caller retrains)."""
+    """The arrays of a checkpoint, or None when it is missing or unreadable (an unreadable one is set aside
+    and the caller retrains)."""
+    from bench import safe_io
+    from bench.baselines.common import set_aside
+    from bench.errors import BenchError
+
+    path = Path(path)
+    if not path.is_file():
+        return None
     try:
-        with np.load(Path(path), allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return safe_io.load_npz(path)
+    except BenchError as exc:
+        set_aside(path, exc)
         return None

@@ -25,7 +25,7 @@ import numpy as np
 
 from bench.baselines.base import Method, config_from_dict
 from bench.baselines.joint_angles.common import angle_prediction, raw_angles
-from bench.errors import ConfigError
+from bench.errors import ConfigError, MethodError
 from bench.types import Episode, Prediction
 
 __all__ = ["AnglesEKF", "AnglesEKFConfig", "kalman_smooth"]
@@ -186,6 +186,12 @@ class AnglesEKF(Method):
                                           "meas_std": self.meas_std}, sort_keys=True))
 
     def load(self, path: Path) -> None:
-        blob = json.loads(Path(path).read_text())
-        self.config = config_from_dict(AnglesEKFConfig, blob["config"])
-        self.accel_psd, self.meas_std = float(blob["accel_psd"]), float(blob["meas_std"])
+        from bench import safe_io
+
+        blob = safe_io.read_json(path, error=safe_io.file_error(MethodError))
+        try:
+            self.config = config_from_dict(AnglesEKFConfig, blob["config"])
+            self.accel_psd, self.meas_std = float(blob["accel_psd"]), float(blob["meas_std"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise MethodError(f"{path}: expected an angles-ekf checkpoint with config, accel_psd and meas_std "
+                              f"({type(exc).__name__}: {str(exc)[:80]})") from None

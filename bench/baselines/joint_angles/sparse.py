@@ -311,9 +311,9 @@ class AnglesSparse(Method):
                  config=np.asarray(json.dumps(self.config_dict(), sort_keys=True)))
 
     def load(self, path: Path) -> None:
-        z = load_npz(Path(path))
-        if z is None:
-            raise MethodError(f"{path}: cannot read an angles-sparse checkpoint")
+        from bench import safe_io
+
+        z = safe_io.load_npz(Path(path), error=safe_io.file_error(MethodError))
         self.config = config_from_dict(AnglesSparseConfig, json.loads(str(z["config"])))
         self.dictionary, self.loss_history = z["dictionary"], z["history"].tolist()
         self.window, self.fps = int(z["window"]), float(z["fps"])

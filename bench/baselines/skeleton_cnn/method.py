@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench.baselines.common import deterministic_torch, load_checkpoint, save_checkpoint
+from bench.baselines.common import deterministic_torch, load_cached, load_checkpoint, save_checkpoint
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.skeleton_cnn.cache import checkpoint_path, training_fingerprint
 from bench.baselines.skeleton_cnn.preprocess import feature_tensor, prepare_sequence, select_joints
@@ -138,8 +138,7 @@ class SkeletonCNN(Method):
         if missing:
             raise MethodError(f"{self.name}: training episodes without an {LABEL!r} label: {missing[:3]}")
         path = checkpoint_path(self.name, config_hash(self), training_fingerprint(train, LABEL), self.seed)
-        if self.use_cache and path.exists():
-            self.load(path)
+        if self.use_cache and load_cached(self, path):
             self.loaded_from_cache = True
             return
         self._train(train)

@@ -33,12 +33,11 @@ class Check:
 
 
 def _read(path: Path) -> dict:
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no manifest; create it with `bench data verify --update`") from None
-    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise ConfigError(f"{path}: expected the JSON revision manifest ({type(exc).__name__})") from None
+    from bench import safe_io
+
+    if not path.exists():
+        raise ConfigError(f"{path}: no manifest; create it with `bench data verify --update`")
+    raw = safe_io.read_json(path, error=safe_io.file_error(ConfigError))
     sets = raw.get("sets") if isinstance(raw, dict) else None
     if not isinstance(sets, dict) or not all(isinstance(v, dict) and isinstance(v.get("revision"), str)
                                              for v in sets.values()):
