@@ -24,9 +24,15 @@ TIMEOUT = 60
 
 
 def _bench(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    """``bench ARGS`` in a child process, in an empty folder of its own (so a bug writing into the current folder
+    cannot touch the checkout)."""
+    import tempfile
+
     code = "import sys; from bench.cli import main; sys.exit(main(sys.argv[1:]))"
+    repo = str(Path(__file__).resolve().parents[1])
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=TIMEOUT,
-                          env={**os.environ, **(env or {})})
+                          cwd=tempfile.mkdtemp(prefix="hostile-"),
+                          env={**os.environ, "PYTHONPATH": repo, **(env or {})})
 
 
 def _assert_clean_error(out: subprocess.CompletedProcess, *must: str) -> None:
@@ -321,6 +327,7 @@ def test_failure_notes_stay_in_the_store(tmp_path):
 def test_bad_values_are_user_errors(args, expect, tmp_path):
     out = _bench(*[a.replace("{tmp}", str(tmp_path / "s")) for a in args])
     _assert_clean_error(out, expect)
+    assert not (tmp_path / "s" / "records").exists(), "a refused run must not write a record"
 
 
 def test_posetrack18_without_its_annotations_is_an_error(tmp_path):
