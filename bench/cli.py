@@ -662,7 +662,10 @@ def main(argv: list[str] | None = None) -> int:
             _store_path(args.store)
         return args.fn(args)
     except BenchError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).split())        # one line, whatever the message holds
+        if len(message) > 500:                      # never echo a whole bad input
+            message = message[:480] + " ... (truncated)"
+        print(f"error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("error: interrupted; the store keeps only complete records", file=sys.stderr)

@@ -345,3 +345,20 @@ def test_a_dlsam_release_file_that_is_not_a_regular_file_is_refused(tmp_path):
     victim.unlink()
     os.mkfifo(victim)
     _assert_clean_error(_bench("data", "info", "dlsam", "--root", str(root)), victim.name, "named pipe")
+
+
+def test_a_huge_bad_line_is_not_echoed(tmp_path):
+    root = tmp_path / "cad60"
+    shutil.copytree(SAMPLES / "cad60", root)
+    label = root / "activityLabel.txt"
+    label.write_bytes(b"x" * (10 << 20) + b"\n")          # a 10 MiB line where '<id>,<activity>,' belongs
+    _assert_clean_error(_bench("data", "info", "cad60", "--root", str(root)), label.name)
+
+
+def test_an_infinite_frame_rate_is_refused(tmp_path):
+    from bench.datasets.synthetic.synth import synth
+
+    root = synth("gestures", tmp_path / "g", subjects=1, reps=1, seed=0, classes=("Help",))
+    meta = json.loads((root / "meta.json").read_text())
+    (root / "meta.json").write_text(json.dumps({**meta, "fps": float("inf")}))    # json writes Infinity
+    _assert_clean_error(_bench("data", "info", "gestures", "--root", str(root)), "meta.json", "fps")

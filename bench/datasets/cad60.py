@@ -105,7 +105,8 @@ def read_activity_labels(path: Path, *, strict: bool = True,
         elif len(fields) == 2 and not strict and last:
             seq, activity = fields            # the sample's cut last line
         else:
-            raise DatasetError(f"expected {expected}, found {line!r}", path=path, line=lineno)
+            shown = repr(line[:80]) + ("..." if len(line) > 80 else "")
+            raise DatasetError(f"expected {expected}, found {shown}", path=path, line=lineno)
         if not _ID.match(seq):
             raise DatasetError(f"expected a sequence id of exactly 10 digits, found {seq!r}", path=path, line=lineno)
         if activity not in vocabulary:

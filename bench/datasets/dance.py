@@ -81,8 +81,8 @@ def _video(i: int, v: Any, path: Path) -> dict[str, Any]:
     if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
         raise DatasetError(f"{what}: nframes expected a positive integer, found {n!r}", path=path)
     fps = v["fps"]
-    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not fps > 0:
-        raise DatasetError(f"{what}: fps expected a positive number, found {fps!r}", path=path)
+    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not 0 < fps < float("inf"):
+        raise DatasetError(f"{what}: fps expected a positive finite number, found {fps!r}", path=path)
     if v["tempo"] not in TEMPOS:
         raise DatasetError(f"{what}: tempo expected one of {', '.join(TEMPOS)}, found {v['tempo']!r}", path=path)
     if not isinstance(v["subject"], str):

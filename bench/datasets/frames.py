@@ -23,6 +23,7 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
+from bench import safe_io
 from bench.errors import ConfigError, DatasetError
 
 __all__ = ["ImageFrames", "VideoFrames", "read_image", "probe_video", "iter_frames", "write_image",
@@ -129,8 +130,9 @@ class VideoFrames:
 
     def _open(self) -> Any:
         cv2 = _cv2()
-        if not self.path.is_file():
+        if not self.path.exists():
             raise DatasetError("video file not found", path=self.path)
+        safe_io.open_regular(self.path).close()      # a pipe or device would block the decoder
         cap = cv2.VideoCapture(str(self.path))
         if not cap.isOpened():
             raise DatasetError("expected a video OpenCV can open (mp4, avi, ...), it is unreadable", path=self.path)

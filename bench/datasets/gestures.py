@@ -57,7 +57,7 @@ def _read_meta(path: Path) -> dict[str, object]:
     if unknown:
         raise DatasetError(f"unknown keys {unknown}; expected some of {sorted(_META_KEYS)}", path=path)
     fps = meta.get("fps")
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not fps > 0:
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps < float("inf"):
         raise DatasetError(f"expected 'fps' to be a positive number, found {fps!r}", path=path)
     skel = meta.get("skeleton", "coco17")
     if skel not in LAYOUTS:
@@ -149,6 +149,7 @@ def _cv2():
 
 def _video_frame_count(path: Path) -> int:
     cv2 = _cv2()
+    safe_io.open_regular(path).close()               # a pipe or device would block the decoder
     cap = cv2.VideoCapture(str(path))
     try:
         if not cap.isOpened():
@@ -197,10 +198,10 @@ class Gestures(Dataset):
             video = row["video"]
             if video not in recordings:
                 mp4, npz = self.root / "videos" / f"{video}.mp4", self.root / "mocap" / f"{video}.npz"
-                if not mp4.is_file() and not npz.is_file():
+                if not mp4.exists() and not npz.exists():
                     raise DatasetError(f"unknown video {video!r}: neither videos/{video}.mp4 nor mocap/{video}.npz "
                                        f"exists", path=labels_path, line=lineno)
-                arrays = _read_mocap(self._read(npz), skeleton.num_joints) if npz.is_file() else {}
+                arrays = _read_mocap(self._read(npz), skeleton.num_joints) if npz.exists() else {}
                 length = next(iter(arrays.values())).shape[0] if arrays else _video_frame_count(mp4)
                 recordings[video] = (arrays, mp4 if mp4.is_file() else None, length)
             arrays, mp4, length = recordings[video]

@@ -42,6 +42,7 @@ The revision hashes the annotation files and the clips' files, not the labelled 
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any, Literal, Mapping, Sequence
@@ -61,10 +62,13 @@ __all__ = ["PoseTrack18", "POSETRACK17", "write", "stack_persons", "DEFAULT_FPS"
 DEFAULT_FPS = 30.0
 
 def _num_list(v: Any, n: int, what: str, path: Path) -> np.ndarray:
-    if not isinstance(v, list) or len(v) != n or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+    if not isinstance(v, list) or len(v) != n:
         found = f"{len(v)} values" if isinstance(v, list) else json.dumps(v)[:40]
         raise DatasetError(f"{what}: expected a list of {n} numbers, found {found}", path=path)
+    bad = next((i for i, x in enumerate(v) if not isinstance(x, (int, float)) or isinstance(x, bool)), None)
+    if bad is not None:
+        raise DatasetError(f"{what}: expected a list of {n} numbers, found {json.dumps(v[bad])[:40]} at index {bad}",
+                           path=path)
     arr = np.asarray(v, dtype=np.float64)
     if not np.isfinite(arr).all():
         raise DatasetError(f"{what}: expected finite numbers, found NaN or infinity", path=path)
@@ -134,8 +138,8 @@ class PoseTrack18(Dataset):
         super().__init__(root)
         if annotations not in ("auto", "per-video", "combined"):
             raise ConfigError(f"annotations must be 'auto', 'per-video' or 'combined', got {annotations!r}")
-        if not fps > 0:
-            raise ConfigError(f"fps must be positive, got {fps}")
+        if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+            raise ConfigError(f"fps must be a positive finite number, got {fps}")
         self.split_name = split
         self.annotations = annotations
         self.fps = float(fps)
