@@ -174,8 +174,8 @@ def _cmd_grid(args) -> int:
     table = Table("method", "dataset", "task", "seed", "status", "record / error", title="grid")
     for o in outcomes:
         c = o.cell
-        table.add_row(c.method, c.dataset, c.task or "", str(c.seed), o.status,
-                      escape(o.record or (o.error or "").splitlines()[0]))
+        table.add_row(escape(c.method), escape(c.dataset), escape(c.task or ""), str(c.seed), o.status,
+                      escape(o.record or ((o.error or "").splitlines() or [""])[0]))
     console.print(table)
     console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed")
     return 1 if counts["failed"] else 0
@@ -235,7 +235,8 @@ def _cmd_compare(args) -> int:
     for d in diffs:
         fmt = (lambda v: "–" if v is None else f"{v:.4g}")
         overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
-        table.add_row(d.cell, f"{d.metric} ({d.unit})", fmt(d.a), fmt(d.b), fmt(d.delta), d.better, overlap)
+        table.add_row(escape(d.cell), escape(f"{d.metric} ({d.unit})"), fmt(d.a), fmt(d.b), fmt(d.delta), d.better,
+                      overlap)
     _console().print(table)
     return 0
 
@@ -344,7 +345,7 @@ def _cmd_leaderboard(args) -> int:
             for row in t.rows:
                 # the terminal shows the CI of the primary metric only; the files keep all of them
                 cells = [c.split(" [")[0] if 3 <= i < len(row) - 5 else c for i, c in enumerate(row)]
-                table.add_row(*cells[:-1])
+                table.add_row(*(escape(c) for c in cells[:-1]))
             console.print(table)
         return 0
     written = build(store, out)
@@ -400,7 +401,7 @@ def _cmd_data(args) -> int:
         value = getattr(info, field)
         if isinstance(value, tuple):
             value = f"{len(value)}: " + ", ".join(str(v) for v in value[:12]) + (" ..." if len(value) > 12 else "")
-        table.add_row(field, str(value))
+        table.add_row(field, escape(str(value)))
     _console().print(table)
     return 0
 

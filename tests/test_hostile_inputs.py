@@ -362,3 +362,39 @@ def test_an_infinite_frame_rate_is_refused(tmp_path):
     meta = json.loads((root / "meta.json").read_text())
     (root / "meta.json").write_text(json.dumps({**meta, "fps": float("inf")}))    # json writes Infinity
     _assert_clean_error(_bench("data", "info", "gestures", "--root", str(root)), "meta.json", "fps")
+
+
+def test_a_corrupt_cached_checkpoint_is_set_aside_and_the_model_retrains(tmp_path, monkeypatch, capfd):
+    """skeleton-cnn (torch) and angles-sparse (npz): garbage where the cache holds their fit."""
+    from bench.baselines.joint_angles.sparse import AnglesSparse
+    from bench.baselines.skeleton_cnn import SkeletonCNN
+    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.tasks.joint_angles import JointAnglesTask
+    from tests.baselines.test_joint_angles import SMALL
+    from tests.baselines.test_skeleton_cnn import TOY
+
+    monkeypatch.setenv("BENCH_CACHE", str(tmp_path / "cache"))
+    kard = simulate_episodes("kard", subjects=1, reps=2, seed=0, classes=("Bend", "Walk"))
+    gest = JointAnglesTask().prepare(simulate_episodes("gestures", subjects=1, reps=1, seed=0, classes=("Help",)), 0)
+    for make, train, task in ((lambda: SkeletonCNN(TOY, seed=0), kard, "action"),
+                              (lambda: AnglesSparse(SMALL, seed=0), gest, "joint-angles")):
+        first = make()
+        first.fit(train, task)
+        cached = sorted(p for p in (tmp_path / "cache").rglob("*") if p.is_file() and p.suffix in (".pt", ".npz")
+                        and first.name in p.name)
+        assert cached, first.name
+        cached[-1].write_bytes(b"\x00garbage" * 10)
+        again = make()
+        again.fit(train, task)                         # no exception: trained again
+        assert not getattr(again, "loaded_from_cache", getattr(again, "from_cache", False))
+        assert cached[-1].with_name(cached[-1].name + ".corrupt").is_file()
+        assert "set aside" in capfd.readouterr().err
+        third = make()
+        third.fit(train, task)                         # the fresh checkpoint loads
+        assert getattr(third, "loaded_from_cache", getattr(third, "from_cache", False))
+
+
+def test_markup_in_a_name_through_a_grid(tmp_path):
+    out = _bench("grid", "--methods", "[/bold]x", "--datasets", "aistpp", "--keep-going", "--store", str(tmp_path / "s"))
+    assert "Traceback" not in out.stderr and "MarkupError" not in out.stderr + out.stdout
+    assert out.returncode in (1, 2)
