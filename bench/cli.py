@@ -648,7 +648,7 @@ def _parser() -> argparse.ArgumentParser:
     syn.set_defaults(fn=_cmd_synth)
 
     sc = sub.add_parser("score", help="score standard files, e.g. COCO keypoint GT and results JSON")
-    sc.add_argument("metric", help="coco-keypoints")
+    sc.add_argument("metric", help="coco-keypoints (GT.json RESULTS.json) or mpii (mpii_gt_val.mat pred.mat)")
     sc.add_argument("gt")
     sc.add_argument("results")
     sc.add_argument("--json", action="store_true")

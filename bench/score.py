@@ -14,7 +14,7 @@ from typing import Callable
 
 from bench.errors import BenchError, ConfigError
 
-__all__ = ["SCORERS", "score_coco_keypoints", "format_text"]
+__all__ = ["SCORERS", "score_coco_keypoints", "score_mpii", "format_text"]
 
 
 def score_coco_keypoints(gt_path: Path, results_path: Path) -> dict[str, float]:
@@ -26,8 +26,38 @@ def score_coco_keypoints(gt_path: Path, results_path: Path) -> dict[str, float]:
     return evaluate_keypoints(gt, load_coco_keypoint_results(results_path, gt)).as_dict()
 
 
+def score_mpii(gt_path: Path, pred_path: Path) -> dict[str, float]:
+    """MPII PCKh of a ``pred.mat`` against ``mpii_gt_val.mat``, as HRNet's ``lib/dataset/mpii.py::evaluate`` and
+    MMPose's ``MpiiPCKAccuracy`` compute it: head size 0.6 x the head-box diagonal, correct iff ``d <= thr``
+    (HRNet; MMPose uses ``<``, which differs only on exact ties), per-joint values in percent.
+
+    Keys: the seven groups and ``Mean`` (joint-count weighted over the 14 joints without pelvis and thorax: HRNet's
+    and MMPose's mean) at 0.5; ``Mean (unweighted)``: the plain mean of those 14 per-joint values (the original
+    evaluation scripts' mean); ``Mean@0.1``: the weighted mean at threshold 0.1; ``Mean@0.1 (HRNet)``: what HRNet
+    prints as Mean@0.1, which is ``pckAll[11]``, threshold 0.11; then ``PCKh@0.5[joint]`` and ``PCKh@0.1[joint]``.
+    """
+    import numpy as np
+
+    from bench.io.mpii_mat import MPII_MAT_JOINTS, read_mpii_gt, read_mpii_preds
+    from bench.metrics.pck import MPII_MEAN_EXCLUDED, head_size_from_boxes, pckh
+
+    gt = read_mpii_gt(gt_path)
+    preds = read_mpii_preds(pred_path, gt.num_persons)
+    head = head_size_from_boxes(gt.head_boxes.reshape(-1, 4))
+    visible = ~gt.missing
+    at = {thr: pckh(preds, gt.joints, visible, head, thr=thr, convention="hrnet") for thr in (0.5, 0.1, 0.11)}
+    r = at[0.5]
+    keep = [j for j in range(16) if j not in MPII_MEAN_EXCLUDED]
+    out: dict[str, float] = {**r.groups, "Mean": r.mean, "Mean (unweighted)": float(np.nanmean(r.per_joint[keep])),
+                             "Mean@0.1": at[0.1].mean, "Mean@0.1 (HRNet)": at[0.11].mean}
+    for thr in (0.5, 0.1):
+        out.update({f"PCKh@{thr}[{name}]": float(v) for name, v in zip(MPII_MAT_JOINTS, at[thr].per_joint)})
+    return out
+
+
 SCORERS: dict[str, Callable[[Path, Path], dict[str, float]]] = {
     "coco-keypoints": score_coco_keypoints,
+    "mpii": score_mpii,
 }
 
 # (title, OKS label, area label) per key, as pycocotools' _summarizeKps prints them (all at maxDets 20).

@@ -33,10 +33,14 @@ After loading, per image (``P`` persons of that image in file order, ``T = 1``, 
     meta     image, center (P, 2) 0-based px (unshifted), scale (P,) in 200-px units, person_index (P,) the
              persons' positions in the file, head_boxes None, head_size_source (a sentence)
 
-**No head boxes**: this JSON conversion has none (the official ones are in mmpose's separate
-``mpii_gt_val.mat``, ``headboxes_src``, which this adapter does not read). PCKh on these episodes therefore
-needs the declared substitute :func:`bench.metrics.pck.head_size_from_segment` (head_top – upper_neck segment),
-and such numbers are not comparable with box-based MPII PCKh; ``meta["head_size_source"]`` says so.
+**Head boxes**: the JSON conversion has none; the official ones are in the separate ground-truth file
+``mpii_gt_val.mat`` (or ``gt_valid.mat``) that HRNet and MMPose evaluate against. When one lies beside the
+annotation file (or in the root), the adapter reads it (:func:`bench.io.mpii_mat.read_mpii_gt`), checks that its
+first persons are the JSON's persons in file order (joints within 1 px, the same annotated joints) and attaches
+``meta["head_boxes"] (1, P, 4)`` (x, y, w, h, 0-based px): PCKh then uses the official head size, 0.6 x the box
+diagonal. Without it, ``head_boxes`` is None and PCKh falls back to the calibrated substitute
+(:data:`bench.metrics.pck.SEGMENT_TO_HEAD_SIZE` x the head_top – upper_neck segment); ``meta["head_size_source"]``
+says which, and so does every row.
 """
 
 from __future__ import annotations
@@ -55,12 +59,13 @@ from bench.io.coco_json import read_json
 from bench.skeletons import MPII16
 from bench.types import Episode
 
-__all__ = ["MPII", "write", "PIXEL_STD", "HEAD_SIZE_SOURCE"]
+__all__ = ["MPII", "write", "PIXEL_STD", "HEAD_SIZE_SOURCE", "GT_MAT_NAMES"]
 
 PIXEL_STD = 200.0          # MPII's scale unit: scale = person height / 200 px
-HEAD_SIZE_SOURCE = ("none: the HRNet/mmpose JSON has no head boxes; PCKh needs the declared substitute "
-                    "bench.metrics.pck.head_size_from_segment (head_top - upper_neck), not comparable with "
-                    "box-based MPII PCKh")
+HEAD_SIZE_SOURCE = ("none: the HRNet/mmpose JSON has no head boxes and no mpii_gt_val.mat lies beside it; PCKh "
+                    "uses the calibrated substitute (0.75 x the head_top - upper_neck segment)")
+OFFICIAL_HEAD_SIZE_SOURCE = "the official head boxes of {name} (0.6 x the box diagonal)"
+GT_MAT_NAMES = ("mpii_gt_val.mat", "gt_valid.mat")
 _KEYS = ("image", "center", "scale", "joints", "joints_vis")
 
 
@@ -156,6 +161,7 @@ class MPII(Dataset):
         for i, rec in enumerate(data):
             image, joints, center, scale = _person(i, rec, path)
             groups.setdefault(image, []).append((i, joints, center, scale))   # persons grouped by image
+        heads, head_source = self._official_head_boxes(path, data)
         episodes = []
         for image, persons in groups.items():
             file = image_dir / image
@@ -174,10 +180,37 @@ class MPII(Dataset):
                 id=Path(image).stem, dataset=self.name, subject="", fps=0.0, skeleton=MPII16,
                 joints2d=joints[None], boxes=boxes[None], frames=ImageFrames([file]),
                 meta={"image": image, "center": centers, "scale": scales,
-                      "person_index": np.array([p[0] for p in persons]), "head_boxes": None,
-                      "head_size_source": HEAD_SIZE_SOURCE, "center_shift": self.mmpose_center_shift},
+                      "person_index": np.array([p[0] for p in persons]),
+                      "head_boxes": None if heads is None else heads[[p[0] for p in persons]][None],
+                      "head_size_source": head_source, "center_shift": self.mmpose_center_shift},
             ))
         return episodes
+
+    def _official_head_boxes(self, ann: Path, data: list) -> tuple[np.ndarray | None, str]:
+        """``(N, 4)`` x, y, w, h 0-based head boxes of the JSON's ``N`` persons from the official ground-truth
+        .mat beside the annotations, or (None, the substitute's note) where there is none."""
+        from bench.io.mpii_mat import read_mpii_gt
+
+        found = [d / name for d in dict.fromkeys((ann.parent, self.root, self.root / "annotations"))
+                 for name in GT_MAT_NAMES if (d / name).exists()]
+        if not found:
+            return None, HEAD_SIZE_SOURCE
+        mat = self._read(found[0])
+        gt = read_mpii_gt(mat)
+        if gt.num_persons < len(data):
+            raise DatasetError(f"holds {gt.num_persons} persons, the annotations {len(data)}; expected the ground "
+                               f"truth of every annotated person, in the same order", path=mat)
+        for i, rec in enumerate(data):       # the persons must be the same, in the same order
+            vis = np.asarray(rec["joints_vis"]) > 0
+            joints = np.asarray(rec["joints"], dtype=np.float64)
+            same = (vis == ~gt.missing[i]).all() and np.allclose(joints[vis], gt.joints[i][vis], atol=1.0)
+            if not same:
+                raise DatasetError(f"person {i} does not match person {i} of {ann.name} (joints or annotated "
+                                   "joints differ): the .mat must list the annotations' persons in their order",
+                                   path=mat)
+        corners = gt.head_boxes[: len(data)] - 1.0          # MATLAB 1-based -> 0-based
+        boxes = np.concatenate([corners[:, 0], corners[:, 1] - corners[:, 0]], axis=1)
+        return boxes, OFFICIAL_HEAD_SIZE_SOURCE.format(name=mat.name)
 
     def split_protocols(self) -> Mapping[str, SplitProtocol]:
         return {"val": single_split("val", "every image is a test image (the mmpose MPII validation list; "

@@ -30,6 +30,7 @@ __all__ = [
     "MPII_GROUPS",
     "MPII_MEAN_EXCLUDED",
     "MPII_HEAD_SC_BIAS",
+    "SEGMENT_TO_HEAD_SIZE",
     "PCKhResult",
     "PCKResult",
     "head_size_from_boxes",
@@ -67,6 +68,11 @@ MPII_MEAN_EXCLUDED: tuple[int, ...] = (6, 7)
 # evaluatePCKh.m / MMPose / HRNet: head size = 0.6 x head-box diagonal, a box-based stand-in for the length of the
 # head segment that PCKh was defined on (Andriluka et al. 2014).
 MPII_HEAD_SC_BIAS = 0.6
+# The official head size over the head_top - upper_neck segment, measured on the MPII validation ground truth
+# (datasets/samples/mpii/mpii_gt_val.mat, the 2932 of 2958 persons with both joints annotated): median 0.7500,
+# 5th-95th percentile 0.749999-0.750002 (the MPII head boxes were drawn from that segment). tests/metrics/test_pck.py
+# measures it again.
+SEGMENT_TO_HEAD_SIZE = 0.75
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,23 +123,20 @@ def head_size_from_boxes(boxes: np.ndarray) -> np.ndarray:
 
 
 def head_size_from_segment(joints: np.ndarray, visible: np.ndarray | None = None, *, head_top: int = MPII_HEAD_TOP,
-                           upper_neck: int = MPII_UPPER_NECK, factor: float = 1.0) -> np.ndarray:
-    """Declared head-size substitute for datasets without head boxes: ``factor × ‖head_top − upper_neck‖₂``.
+                           upper_neck: int = MPII_UPPER_NECK, factor: float = SEGMENT_TO_HEAD_SIZE) -> np.ndarray:
+    """Head-size substitute for datasets without head boxes: ``factor × ‖head_top − upper_neck‖₂``.
 
     ``joints (N, J, 2)`` ground-truth pixels, ``visible (N, J)`` optional; returns ``(N,)`` pixels, NaN where either
     joint is not visible or not finite (such a person cannot be scored; drop it before :func:`pckh`).
 
-    Why this segment and ``factor = 1``: PCKh was defined on the *head segment length* (Andriluka et al. 2014);
-    the MPII tooling approximates that length from the annotated head rectangle as 0.6 × its diagonal because a
-    rectangle is what MPII annotators drew. Where the two head points are annotated but no box is, the segment
-    they span is the quantity the 0.6 × diagonal stands in for, so it is used as is, without a further factor.
-    The two are not identical on MPII itself (the box also covers the face width), so PCKh computed with this
-    substitute is *not* comparable with box-based MPII numbers; tables must say which head size was used.
+    The factor is calibrated against the official head size (0.6 × the head-box diagonal) on the MPII validation
+    ground truth (:data:`SEGMENT_TO_HEAD_SIZE`). With the uncalibrated segment (``factor=1``) every threshold
+    was 1/0.75 = 1.33 times too generous and PCKh read higher than the official protocol.
     For COCO-like layouts without a head top, pass other indices (e.g. a nose–neck proxy) and say so.
 
     >>> j = np.zeros((1, 16, 2)); j[0, 9] = [0.0, 0.0]; j[0, 8] = [3.0, 4.0]
     >>> head_size_from_segment(j)
-    array([5.])
+    array([3.75])
     """
     j = as_float_array(joints, "joints")
     if j.ndim != 3 or j.shape[-1] != 2:

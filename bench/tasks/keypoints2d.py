@@ -18,10 +18,11 @@ Scoring, per dataset layout (only frames ``meta["labelled"]`` marks, where the a
   predicted person is a detection where any of its keypoints is finite, scored by ``Prediction.scores`` (the
   mean keypoint score where that is missing); non-finite keypoints are misses. AP/AR over persons the
   annotations cannot support (e.g. APm without medium persons, pycocotools' -1) is left out of the metrics.
-- **PCKh@0.5** where a head size exists: PoseTrack's head boxes (0.6 x diagonal, as poseval) or, for MPII
-  whose JSON has no head boxes, the declared substitute ``‖head_top − upper_neck‖``
-  (:func:`bench.metrics.pck.head_size_from_segment`; not comparable with box-based MPII PCKh). MMPose's strict
-  ``d < 0.5``; MPII's mean masks pelvis and thorax, other layouts average all joints (count-weighted).
+- **PCKh@0.5** where a head size exists: head boxes (0.6 x diagonal: PoseTrack's, and MPII's official ones from
+  ``mpii_gt_val.mat``) or, for MPII without that file, the substitute ``0.75 x ‖head_top − upper_neck‖``
+  calibrated to the official head size (:data:`bench.metrics.pck.SEGMENT_TO_HEAD_SIZE`); every row names its
+  source. MMPose's strict ``d < 0.5``; MPII's mean masks pelvis and thorax, other layouts average all joints
+  (count-weighted). ``bench score mpii`` gives the official file-level numbers (HRNet's ``<=``, both means).
 - **Keypoint accuracy / recall / F** at a PCK threshold (paper 000 Table 3 reports "Accuracy, Recall, F value"
   without defining them; this is the definition used here). Over GT persons with at least one labelled joint
   (``v > 0``), with ``s`` = the longer side of the person's GT box (the labelled keypoints' extent where there is
@@ -70,6 +71,7 @@ from bench.metrics.coco import (
 from bench.metrics.pck import (
     MPII_HEAD_SC_BIAS,
     MPII_MEAN_EXCLUDED,
+    SEGMENT_TO_HEAD_SIZE,
     normalised_distances,
     pckh,
 )
@@ -229,8 +231,9 @@ def _gt_unit(ep: Episode) -> _Unit:
                 head = MPII_HEAD_SC_BIAS * float(np.hypot(heads[t, p, 2], heads[t, p, 3]))
                 sources.add("head boxes (0.6 x diagonal)")
             elif seg and lab[ht] and lab[un]:
-                head = float(np.linalg.norm(kp[ht, :2] - kp[un, :2]))
-                sources.add("head_top-upper_neck segment (declared substitute)")
+                head = SEGMENT_TO_HEAD_SIZE * float(np.linalg.norm(kp[ht, :2] - kp[un, :2]))
+                sources.add(f"{SEGMENT_TO_HEAD_SIZE} x the head_top-upper_neck segment (substitute calibrated to the "
+                            "official head size)")
             s["slot"].append((t, p))
             s["tgt"].append(np.where(lab[:, None], kp[:, :2], 0.0))
             s["vis"].append(lab)
@@ -308,7 +311,8 @@ class Keypoints2DTask:
 
     def protocol_hash(self) -> str:
         # v2: per-tempo values of GROUP_METRICS (``oks_ap[slow]``, ...) where the episodes have several tempos
-        blob = json.dumps({"task": "keypoints2d", "v": 2, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
+        # v3: the head-size substitute calibrated to the official MPII head size (0.75 x the segment)
+        blob = json.dumps({"task": "keypoints2d", "v": 3, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
                            **asdict(self.protocol)}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:12]
 

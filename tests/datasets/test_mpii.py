@@ -1,4 +1,5 @@
 import json
+import math
 import shutil
 
 import numpy as np
@@ -30,7 +31,8 @@ def test_sample_has_5_persons_one_per_image(sample):
     # box: a square of side 200 x scale around the 0-based centre (965, 339)
     side = 200 * 4.718488
     np.testing.assert_allclose(ep.boxes[0, 0], [965 - side / 2, 339 - side / 2, side, side])
-    assert ep.meta["head_boxes"] is None and ep.meta["head_size_source"] == HEAD_SIZE_SOURCE
+    # the official head boxes from mpii_gt_val.mat beside the annotations (persons 0-4 of it are these persons)
+    assert ep.meta["head_boxes"].shape == (1, 1, 4) and "official head boxes" in ep.meta["head_size_source"]
     assert len(sample.split("val")[1]) == 5
 
 
@@ -39,7 +41,31 @@ def test_unannotated_joints_and_head_size_substitute(sample):
     j = ep.joints2d[0, 0]
     assert j[[0, 5]].tolist() == [[0, 0, 0], [0, 0, 0]]           # joints_vis 0, stored as [-1, -1]
     size = head_size_from_segment(j[None, :, :2], j[None, :, 2] > 0)
-    assert np.isfinite(size).all() and 90 < size[0] < 120           # head_top - upper_neck, about 104 px
+    assert np.isfinite(size).all() and 70 < size[0] < 90            # 0.75 x head_top - upper_neck (about 104 px)
+    x, y, w, h = ep.meta["head_boxes"][0, 0]
+    assert 0.6 * math.hypot(w, h) == pytest.approx(size[0], rel=1e-4)   # the official size, which it stands in for
+
+
+def test_without_the_ground_truth_mat_the_substitute_is_named(tmp_path):
+    root = tmp_path / "mpii"
+    shutil.copytree(SAMPLES / "mpii", root)
+    (root / "mpii_gt_val.mat").unlink()
+    ep = MPII(root).episodes()[0]
+    assert ep.meta["head_boxes"] is None and ep.meta["head_size_source"] == HEAD_SIZE_SOURCE
+
+
+def test_a_ground_truth_mat_of_other_persons_is_refused(tmp_path):
+    import scipy.io
+
+    from bench.errors import DatasetError
+
+    root = tmp_path / "mpii"
+    shutil.copytree(SAMPLES / "mpii", root)
+    d = scipy.io.loadmat(root / "mpii_gt_val.mat")
+    d["pos_gt_src"] = d["pos_gt_src"][:, :, ::-1]                       # persons in another order
+    scipy.io.savemat(root / "mpii_gt_val.mat", {k: v for k, v in d.items() if not k.startswith("__")})
+    with pytest.raises(DatasetError, match="person 0 does not match"):
+        MPII(root).episodes()
 
 
 def test_mmpose_center_shift_moves_the_box_down():

@@ -109,12 +109,12 @@ def test_pred_offset_for_zero_based_predictions(mpii):
 
 def test_head_size_from_segment_on_the_sample(mpii):
     gt, vis = mpii
-    h = head_size_from_segment(gt, vis)
+    h = head_size_from_segment(gt, vis)          # the calibrated substitute: 0.75 x the segment
     # person 0: upper neck (982.7591, 235.9694), head top (962.2409, 80.0306)
-    assert h[0] == pytest.approx(math.hypot(982.7591 - 962.2409, 235.9694 - 80.0306))
+    assert h[0] == pytest.approx(0.75 * math.hypot(982.7591 - 962.2409, 235.9694 - 80.0306))
     # person 1: upper neck (329.9945, 162.1051), head top (347.0055, 105.8949)
-    assert h[1] == pytest.approx(math.hypot(347.0055 - 329.9945, 162.1051 - 105.8949))
-    assert head_size_from_segment(gt, vis, factor=0.5)[0] == pytest.approx(h[0] / 2)
+    assert h[1] == pytest.approx(0.75 * math.hypot(347.0055 - 329.9945, 162.1051 - 105.8949))
+    assert head_size_from_segment(gt, vis, factor=0.5)[0] == pytest.approx(h[0] / 0.75 / 2)
     # a shift of 0.49 head sizes is correct everywhere, 0.51 nowhere
     unit = np.array([0.6, 0.8])  # unit vector
     assert pckh(gt + 0.49 * h[:, None, None] * unit, gt, vis, h).mean == pytest.approx(100.0)
@@ -219,3 +219,20 @@ def test_bad_inputs(mpii, bad, match):
         target = np.zeros((5, 16, 3))
     with pytest.raises(MetricError, match=match):
         pckh(pred, target, vis, head, convention=conv, thr=thr)
+
+
+def test_the_substitute_factor_is_the_official_head_size_over_the_segment():
+    """SEGMENT_TO_HEAD_SIZE measured again on the shipped MPII validation ground truth (2958 persons)."""
+    from bench.io.mpii_mat import read_mpii_gt
+    from bench.metrics.pck import SEGMENT_TO_HEAD_SIZE, head_size_from_boxes, head_size_from_segment
+    from tests.conftest import SAMPLES
+
+    gt = read_mpii_gt(SAMPLES / "mpii" / "mpii_gt_val.mat")
+    official = head_size_from_boxes(gt.head_boxes.reshape(-1, 4))
+    segment = head_size_from_segment(gt.joints, ~gt.missing, factor=1.0)
+    ok = np.isfinite(segment) & (segment > 0)
+    ratio = official[ok] / segment[ok]
+    assert ok.sum() == 2932
+    assert abs(np.median(ratio) - SEGMENT_TO_HEAD_SIZE) < 1e-4
+    lo, hi = np.percentile(ratio, [5, 95])
+    assert SEGMENT_TO_HEAD_SIZE - 1e-4 < lo <= hi < SEGMENT_TO_HEAD_SIZE + 1e-4

@@ -86,7 +86,7 @@ def _mpii_episode() -> Episode:
     j[0, 0, :, 0] = np.arange(16) * 5.0 + 20.0
     j[0, 0, :, 1] = 50.0
     j[0, 0, 9, :2] = [40.0, 0.0]                        # head_top
-    j[0, 0, 8, :2] = [40.0, 10.0]                       # upper_neck: head size 10 px
+    j[0, 0, 8, :2] = [40.0, 40.0 / 3]                   # upper_neck: head size 0.75 x 13.33 = 10 px
     j[..., 2] = 1.0
     return Episode("toy", "mpii", "", 0.0, MPII16, joints2d=j, boxes=np.array([[[0.0, 0.0, 100.0, 80.0]]]))
 
@@ -103,7 +103,7 @@ def test_pckh_and_keypoint_accuracy_recall_f_by_hand():
     m = _by_name(task.score([ep], [Prediction("toy", joints2d=pred, scores=np.ones((1, 1)))], 0))
     # PCKh over the 14 joints without pelvis/thorax: wrong 4, 5, 13 -> 11 / 14
     assert m["pckh@0.5"].value == pytest.approx(100.0 * 11 / 14)
-    assert "head_top-upper_neck" in m["pckh@0.5"].protocol
+    assert "0.75 x the head_top-upper_neck segment" in m["pckh@0.5"].protocol
     # kp: 16 labelled, 15 emitted, correct = 16 - 4 (joints 4-7) - 1 (joint 13) = 11
     assert m["kp_accuracy"].value == pytest.approx(11 / 15)
     assert m["kp_recall"].value == pytest.approx(11 / 16)
