@@ -48,6 +48,9 @@ TASKS: dict[str, Task] = {
             _spec("mota_joint", "higher", "%", "per-joint MOTA at PCKh 0.5, mean over joints (PoseTrack poseval)"),
             _spec("mota", "higher", "%", "CLEAR MOTA on persons, keypoint-extent boxes, IoU >= 0.5 (TrackEval)"),
             _spec("idf1", "higher", "%", "IDF1 on persons, keypoint-extent boxes, IoU >= 0.5 (TrackEval)"),
+            _spec("hota", "higher", "%", "HOTA on persons, keypoint-extent boxes, mean over alpha 0.05..0.95 (TrackEval)"),
+            _spec("deta", "higher", "%", "HOTA's detection accuracy DetA, mean over alpha"),
+            _spec("assa", "higher", "%", "HOTA's association accuracy AssA, mean over alpha"),
             *(_spec(f"track_acc_{m}", "higher", "%",
                     f"paper 000 tracking accuracy on {m.replace('_', ' ')} frames: GT joints matched at PCKh 0.5 "
                     f"without an id switch") for m in ("jump", "spin", "thomas_total_spin")),

@@ -40,6 +40,7 @@ from scipy.optimize import linear_sum_assignment
 from bench.errors import ConfigError, MethodError
 from bench.metrics.bootstrap import bootstrap_ci, bootstrap_mean_ci
 from bench.metrics.curves import action_tracking_accuracy, dtw_path, pose_curve_deviation
+from bench.metrics.hota import combine_hota, hota
 from bench.metrics.tracking import (PoseFrame, TrackFrame, box_iou_xywh, clear_mot, combine_clear,
                                     combine_identity, head_size_xywh, identity_scores, pose_tracking_mota)
 from bench.tasks import TASKS
@@ -130,6 +131,7 @@ class _Video:
     joint_sw: np.ndarray       # (J,) switches
     clear: object              # ClearMOT
     ident: object              # IdentityScores
+    hota: object               # HotaResult
     actions: dict              # move -> (weighted correct, weight, frames, segments)
     fit: tuple                 # (fitting frames timed, fitting frames after DTW, GT-track frames)
     dtw: tuple                 # (sum of relative DTW over paired tracks, number of tracks)
@@ -211,7 +213,7 @@ class TrackingTask:
                 actions[move] = (sw, acc.weight, acc.n_frames, acc.n_segments)
         fit, dtw = self._curves(ep, frames, gxy_all, pxy, pids, track_frames)
         return _Video(err, res.num_objects, res.num_switches, clear_mot(track_frames, threshold=p.iou),
-                      identity_scores(track_frames, threshold=p.iou), actions, fit, dtw)
+                      identity_scores(track_frames, threshold=p.iou), hota(track_frames), actions, fit, dtw)
 
     def _curves(self, ep, frames, gxy, pxy, pids, track_frames) -> tuple[tuple, tuple]:
         """Pose-curve fit (timed and DTW-aligned) and relative DTW of each GT track vs its paired predicted one."""
@@ -307,6 +309,13 @@ class TrackingTask:
         add("idf1", 100 * combine_identity(ids).idf1,
             bootstrap_ci(n, lambda i: 100 * combine_identity([ids[k] for k in i]).idf1, seed=seed, resamples=R), n,
             f"TrackEval identity, keypoint-extent boxes, IoU >= {self.protocol.iou}, counts summed over videos")
+        hs = [v.hota for v in vids]
+        for name, key in (("hota", "HOTA"), ("deta", "DetA"), ("assa", "AssA")):
+            add(name, 100 * combine_hota(hs).summary()[key],
+                bootstrap_ci(n, lambda i, key=key: 100 * combine_hota([hs[k] for k in i]).summary()[key], seed=seed,
+                             resamples=R), n,
+                f"TrackEval HOTA ({key}), keypoint-extent boxes, mean over alpha 0.05..0.95, videos combined as "
+                "TrackEval combines sequences")
         for move in PAPER_MOVES:
             sums = np.array([v.actions.get(move, (0.0, 0.0))[0] for v in vids])
             wts = np.array([v.actions.get(move, (0.0, 0.0))[1] for v in vids])
