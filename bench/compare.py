@@ -104,7 +104,11 @@ def _exact_numerics(method: str) -> bool:
 def tolerance(record: RunRecord, metric: str) -> float:
     """How far ``metric`` of a reproduction of ``record`` may be from the record's value (module docstring)."""
     m = next(x for x in record.metrics if x.name == metric)
-    if _exact_numerics(str(record.key.get("method", ""))):
+    return _tolerance(m, _exact_numerics(str(record.key.get("method", ""))))
+
+
+def _tolerance(m, exact: bool) -> float:
+    if exact:
         return EXACT_RTOL * max(1.0, abs(m.value))
     half_ci = 0.0 if m.ci_low is None or m.ci_high is None else (m.ci_high - m.ci_low) / 2
     return max(half_ci, TRAINED_RTOL * abs(m.value), TRAINED_ATOL)
@@ -130,8 +134,9 @@ def _check(cell: str, a: RunRecord, b: RunRecord) -> CellCheck:
     if missing:
         return CellCheck(cell, "differs", f"no {', '.join(missing)} in B")
     worst, beyond = 0.0, []
+    exact = _exact_numerics(str(a.key.get("method", "")))
     for m in a.metrics:
-        delta, tol = abs(bm[m.name].value - m.value), tolerance(a, m.name)
+        delta, tol = abs(bm[m.name].value - m.value), _tolerance(m, exact)
         if not delta <= tol:      # NaN on either side fails
             beyond.append(f"{m.name} {m.value:.6g} -> {bm[m.name].value:.6g} (tolerance {tol:.2g})")
         worst = max(worst, delta / tol if tol else (0.0 if delta == 0 else float("inf")))

@@ -61,10 +61,12 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     if df.empty:
         return []
     # a method fed ground truth (e.g. pose-tracker's default oracle-noisy poses) is marked as such
-    oracle = {str(p.relative_to(store.root)): any(str(v).startswith("oracle") for v in r.config.values())
-              for p, r in store.records()}
-    # a record whose predictions were made from uncommitted code says so in its row (its git_sha is not the code)
-    dirty = {str(p.relative_to(store.root)): _made_dirty(r.provenance) for p, r in store.records()}
+    # ... and a record whose predictions were made from uncommitted code (its git_sha is not the code)
+    oracle, dirty = {}, {}
+    for p, r in store.records():
+        rel = str(p.relative_to(store.root))
+        oracle[rel] = any(str(v).startswith("oracle") for v in r.config.values())
+        dirty[rel] = _made_dirty(r.provenance)
     out = []
     for (task, dataset), group in sorted(df.groupby(["task", "dataset"], sort=True), key=lambda kv: kv[0]):
         spec = TASKS[task]

@@ -101,13 +101,17 @@ def record_to_json(record: RunRecord) -> str:
 _STORE_ERROR = safe_io.file_error(StoreError)
 
 
+def _is_number(v: object, finite: bool = False) -> bool:
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+    return ok and (not finite or math.isfinite(v))
+
+
 def _validate(raw: dict, path: Path) -> None:
     """The types a record's readers rely on, so a mistyped field is one StoreError naming it."""
     def bad(where: str, expected: str, found: object) -> StoreError:
         return StoreError(f"{path}: {where}: expected {expected}, found {type(found).__name__} "
                           f"{str(found)[:60]!r}")
 
-    number = (int, float)
     for field, kind in (("key", dict), ("provenance", dict), ("predictions", dict), ("metrics", list)):
         if not isinstance(raw.get(field), kind):
             raise bad(field, "an object" if kind is dict else "a list", raw.get(field))
@@ -125,33 +129,34 @@ def _validate(raw: dict, path: Path) -> None:
     for i, m in enumerate(raw["metrics"]):
         if not isinstance(m, dict):
             raise bad(f"metrics[{i}]", "an object", m)
-        for field, kinds in (("name", str), ("unit", str), ("value", number)):
-            if isinstance(m.get(field), bool) or not isinstance(m.get(field), kinds):
-                raise bad(f"metrics[{i}].{field}", "a number" if kinds is number else "a string", m.get(field))
+        for field in ("name", "unit"):
+            if not isinstance(m.get(field), str):
+                raise bad(f"metrics[{i}].{field}", "a string", m.get(field))
+        if not _is_number(m.get("value")):
+            raise bad(f"metrics[{i}].value", "a number", m.get("value"))
+        if not math.isfinite(m["value"]):
+            raise bad(f"metrics[{i}].value", "a finite number", m["value"])
         if m.get("direction") not in ("lower", "higher"):
             raise bad(f"metrics[{i}].direction", "'lower' or 'higher'", m.get("direction"))
         for field in ("ci_low", "ci_high"):
-            if m.get(field) is not None and (isinstance(m[field], bool) or not isinstance(m[field], number)):
+            if m.get(field) is not None and not _is_number(m[field]):
                 raise bad(f"metrics[{i}].{field}", "a number or null", m[field])
-        if not math.isfinite(m["value"]):
-            raise bad(f"metrics[{i}].value", "a finite number", m["value"])
-    for field, value in (raw.get("latency") or {}).items():
-        if field == "what":
-            if not isinstance(value, str):
-                raise bad("latency.what", "a string", value)
-        elif isinstance(value, bool) or not isinstance(value, number) or not math.isfinite(value):
-            raise bad(f"latency.{field}", "a finite number", value)
-    for field, value in (raw.get("complexity") or {}).items():
-        if isinstance(value, bool) or not isinstance(value, number) or not math.isfinite(value):
-            raise bad(f"complexity.{field}", "a finite number", value)
-    if not isinstance(raw.get("n_episodes"), int) or isinstance(raw.get("n_episodes"), bool):
-        raise bad("n_episodes", "an integer", raw.get("n_episodes"))
-    for i, m in enumerate(raw["metrics"]):
         if m.get("n") is not None and (isinstance(m["n"], bool) or not isinstance(m["n"], int)):
             raise bad(f"metrics[{i}].n", "an integer", m["n"])
         for field in ("protocol", "unit_of_analysis"):
             if m.get(field) is not None and not isinstance(m[field], str):
                 raise bad(f"metrics[{i}].{field}", "a string", m[field])
+    for field, value in (raw.get("latency") or {}).items():
+        if field == "what":
+            if not isinstance(value, str):
+                raise bad("latency.what", "a string", value)
+        elif not _is_number(value, finite=True):
+            raise bad(f"latency.{field}", "a finite number", value)
+    for field, value in (raw.get("complexity") or {}).items():
+        if not _is_number(value, finite=True):
+            raise bad(f"complexity.{field}", "a finite number", value)
+    if not isinstance(raw.get("n_episodes"), int) or isinstance(raw.get("n_episodes"), bool):
+        raise bad("n_episodes", "an integer", raw.get("n_episodes"))
 
 
 def record_from_json(text: str | bytes, path: Path) -> RunRecord:

@@ -95,30 +95,20 @@ def read_bytes(path: str | os.PathLike[str], *, kind: str = "text", limit: int |
     p = Path(path)
     err = error or file_error()
     cap = LIMITS[kind] if limit is None else limit
-    try:
-        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
-    except OSError as exc:
-        raise err(f"cannot read the file ({exc.strerror or exc})", p) from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise err(f"expected a regular file, found {_kind(st.st_mode)}", p)
-        if st.st_size > cap:
-            raise err(f"the file is {_size(st.st_size)}, over the {_size(cap)} limit for {kind} files", p)
-        chunks, total = [], 0
-        while True:
-            chunk = os.read(fd, min(16 * MiB, cap + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-            if total > cap:      # the file grew while being read
-                raise err(f"the file is over the {_size(cap)} limit for {kind} files", p)
-        return b"".join(chunks)
-    except OSError as exc:
-        raise err(f"cannot read the file ({exc.strerror or exc})", p) from None
-    finally:
-        os.close(fd)
+    with open_regular(p, error=err) as fh:
+        try:
+            size = os.fstat(fh.fileno()).st_size
+            if size > cap:
+                raise err(f"the file is {_size(size)}, over the {_size(cap)} limit for {kind} files", p)
+            chunks, total = [], 0
+            while chunk := fh.read(min(16 * MiB, cap + 1 - total)):
+                chunks.append(chunk)
+                total += len(chunk)
+                if total > cap:      # the file grew while being read
+                    raise err(f"the file is over the {_size(cap)} limit for {kind} files", p)
+        except OSError as exc:
+            raise err(f"cannot read the file ({exc.strerror or exc})", p) from None
+    return b"".join(chunks)
 
 
 def _decode(raw: bytes, p: Path, err: ErrorFactory, what: str, encoding: str = "utf-8") -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Iterator
 
 __all__ = ["checkpoint_dir", "deterministic_torch", "save_checkpoint", "load_checkpoint", "load_cached",
-           "set_aside"]
+           "cached_npz", "set_aside"]
 
 
 def checkpoint_dir() -> Path:
@@ -101,3 +101,24 @@ def load_cached(method, path: Path) -> bool:
         set_aside(path, exc)
         return False
     return True
+
+
+def cached_npz(path: Path, keys: tuple[str, ...] = ()) -> dict | None:
+    """The arrays of a cached ``.npz`` (cached fits, features), or None when it is missing, or unreadable or
+    lacks one of ``keys`` (then it is set aside and the caller computes it again)."""
+    from bench import safe_io
+    from bench.errors import BenchError
+
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        arrays = safe_io.load_npz(path)
+    except BenchError as exc:
+        set_aside(path, exc)
+        return None
+    missing = [k for k in keys if k not in arrays]
+    if missing:
+        set_aside(path, KeyError(", ".join(missing)))
+        return None
+    return arrays

@@ -29,7 +29,6 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from bench import safe_io
 from bench.baselines.base import Method, config_from_dict, config_hash
 from bench.baselines.dense_traj.boxes import inside_box, subject_boxes
 from bench.baselines.dense_traj.descriptors import CHANNELS
@@ -37,8 +36,8 @@ from bench.baselines.dense_traj.encodings import Gmm, Pca, bovw, fisher_vector, 
 from bench.baselines.dense_traj.svm import OneVsAllSVM, channel_means, linear_kernel, multichannel_kernel
 from bench.baselines.dense_traj.tracking import DenseTracker, TrackParams, Trajectories, extract, grey_frames
 from bench.baselines.common import checkpoint_dir as cache_dir
-from bench.baselines.common import load_cached, set_aside
-from bench.errors import BenchError, ConfigError, MethodError
+from bench.baselines.common import cached_npz, load_cached
+from bench.errors import ConfigError, MethodError
 from bench.results import atomic_write_bytes
 from bench.types import Episode, Prediction
 
@@ -164,12 +163,8 @@ def video_features(ep: Episode, cfg: DenseTrajConfig, *, use_cache: bool = True)
 
 def _load_features(path: Path, cfg: DenseTrajConfig) -> Trajectories | None:
     """The cached trajectories at ``path``; None (the file set aside) when they cannot be read."""
-    try:
-        z = safe_io.load_npz(path)
-        return Trajectories(z["points"], z["start"], z["scale"], {k: z[f"d_{k}"] for k in CHANNELS})
-    except (BenchError, KeyError) as exc:
-        set_aside(path, exc)
-        return None
+    z = cached_npz(path, ("points", "start", "scale", *(f"d_{k}" for k in CHANNELS)))
+    return None if z is None else Trajectories(z["points"], z["start"], z["scale"], {k: z[f"d_{k}"] for k in CHANNELS})
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.baselines.common import checkpoint_dir
+from bench.baselines.common import cached_npz, checkpoint_dir
 from bench.errors import MethodError, MetricError
 from bench.metrics.angles import angle_confidence, hip_knee_specs, joint_angles
 from bench.types import Episode, Prediction
@@ -77,15 +77,4 @@ def save_npz(path: Path, **arrays: np.ndarray) -> None:
 def load_npz(path: Path) -> dict[str, np.ndarray] | None:
     """The arrays of a checkpoint, or None when it is missing or unreadable (an unreadable one is set aside
     and the caller retrains)."""
-    from bench import safe_io
-    from bench.baselines.common import set_aside
-    from bench.errors import BenchError
-
-    path = Path(path)
-    if not path.is_file():
-        return None
-    try:
-        return safe_io.load_npz(path)
-    except BenchError as exc:
-        set_aside(path, exc)
-        return None
+    return cached_npz(path)
