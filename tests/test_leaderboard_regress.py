@@ -1,5 +1,6 @@
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -123,3 +124,16 @@ def test_the_sensor_sweep_is_linked_only_where_it_was_written(filled, tmp_path):
     (tmp_path / "b" / "analysis" / "fusion_sensors.png").write_bytes(b"png")
     build(filled, tmp_path / "b")
     assert "![fusion sensor sweep](analysis/fusion_sensors.png)" in (tmp_path / "b" / "README.md").read_text()
+
+
+def test_published_records_come_from_committed_code():
+    """Every committed record (or, for a re-scored one, the run that made its predictions) has git_dirty false;
+    a dirty one would have to be marked in its row, which the committed leaderboards would then show."""
+    from bench.leaderboard import _made_dirty
+    from bench.results import Store
+
+    store = Store(Path(__file__).resolve().parents[1] / "leaderboards" / "results")
+    dirty = [p.name for p, r in store.records() if _made_dirty(r.provenance)]
+    readme = (store.root.parent / "README.md").read_text()
+    assert readme.count("made from uncommitted code") - 1 == len(dirty), dirty    # the intro names the mark once
+    assert dirty == [], f"published records made from uncommitted code: {dirty}"

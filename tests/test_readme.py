@@ -110,3 +110,13 @@ def test_readme_numbers_match_their_records():
             assert f"{value:.{digits}f}" == shown, f"README says {shown}, {stem} {metric} {field} is {value}"
             checked += 1
     assert checked >= 10
+
+
+def test_readme_counts_the_hostile_input_cases():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-p", "no:cacheprovider",
+                          str(REPO / "tests" / "test_hostile_inputs.py")], capture_output=True, text=True, cwd=REPO)
+    n = sum(1 for line in out.stdout.splitlines() if "::" in line)
+    assert f"`tests/test_hostile_inputs.py`: {n} cases" in README
