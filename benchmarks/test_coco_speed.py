@@ -4,7 +4,7 @@ A seeded synthetic set of 5,000 images x 3 persons (15,000 GT, about 17,500 dete
 with noise, a false positive on every other image). All three libraries must give the same ten numbers.
 
 (a) evaluation after loading: ``evaluate_keypoints`` vs ``COCOeval.evaluate() + accumulate()`` of each library.
-(b) the whole command ``python -m bench.score coco-keypoints GT RES`` vs a whole pycocotools script
+(b) the whole command ``python -m bench.report.score coco-keypoints GT RES`` vs a whole pycocotools script
     (COCO(gt), loadRes, evaluate, accumulate, summarize), both as subprocesses.
 
 Run: ``.venv/bin/python -m pytest benchmarks/test_coco_speed.py --benchmark-only -s``. Ratios are printed and kept
@@ -155,7 +155,7 @@ def test_whole_command_speed(benchmark, best_of, files: tuple[Path, Path], tmp_p
     gt_path, res_path = files
     script = tmp_path / "pycoco_score.py"
     script.write_text(PYCOCO_SCRIPT)
-    ours_cmd = [sys.executable, "-m", "bench.score", "coco-keypoints", str(gt_path), str(res_path)]
+    ours_cmd = [sys.executable, "-m", "bench.report.score", "coco-keypoints", str(gt_path), str(res_path)]
     ref_cmd = [sys.executable, str(script), str(gt_path), str(res_path)]
 
     def run(cmd: list[str]) -> str:
@@ -172,6 +172,6 @@ def test_whole_command_speed(benchmark, best_of, files: tuple[Path, Path], tmp_p
     ratio = t_ref / t_ours
     benchmark.extra_info.update(t_ours_s=t_ours, t_pycocotools_script_s=t_ref, ratio=ratio)
     print(f"\nwhole command (load + evaluate + summary, subprocess, best of runs):"
-          f"\n  python -m bench.score    {t_ours * 1e3:8.1f} ms"
+          f"\n  python -m bench.report.score    {t_ours * 1e3:8.1f} ms"
           f"\n  pycocotools script       {t_ref * 1e3:8.1f} ms   ratio {ratio:6.1f}x (goal >= 4x)")
     assert ratio > 1

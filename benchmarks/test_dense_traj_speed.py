@@ -17,8 +17,8 @@ import pytest
 
 pytest.importorskip("cv2")
 
-from bench.baselines.dense_traj import DenseTrajConfig  # noqa: E402
-from bench.baselines.dense_traj.tracking import DenseTracker, grey_frames  # noqa: E402
+from bench.methods.dense_traj import DenseTrajConfig  # noqa: E402
+from bench.methods.dense_traj.tracking import DenseTracker, grey_frames  # noqa: E402
 
 PAPER_FPS = 20.0
 CONFIGS = {
@@ -31,7 +31,7 @@ CONFIGS = {
 @pytest.fixture(scope="module")
 def video() -> list[np.ndarray]:
     """90 frames (3 s) of a rendered simulated gesture at 320x240, BGR."""
-    from bench.datasets.synthetic.simulate import render_episode, simulate_episodes
+    from bench.sim.simulate import render_episode, simulate_episodes
 
     ep = simulate_episodes("gestures", subjects=1, reps=1, seed=0, classes=("Help",), kinect=False)[0]
     frames, _, _ = render_episode(ep, seed=0)
@@ -42,9 +42,9 @@ def test_online_mode_fps(benchmark, video):
     """The on-line system (activity detector + classifier, small config) streaming 320x240 frames."""
     from dataclasses import replace
 
-    from bench.baselines.dense_traj import DTBoVW
-    from bench.baselines.dense_traj.online import measure_online_fps
-    from bench.datasets.synthetic.simulate import rendered_episode, simulate_episodes
+    from bench.methods.dense_traj import DTBoVW
+    from bench.methods.dense_traj.online import measure_online_fps
+    from bench.sim.simulate import rendered_episode, simulate_episodes
 
     train = []
     for ep in simulate_episodes("gestures", subjects=1, reps=2, seed=1, classes=("Help", "WantStandUp"),

@@ -5,7 +5,7 @@ core; the full improved DETR alone is ~9 s a frame). Untrained weights: the forw
 
 - ``mc-hrnet-am``, ``hrnet-w32``: ``Config.full()`` (256x192 crop, paper 000 Table 1's networks) through the
   method's ``torch_model()`` on one crop of random pixels (heatmaps out).
-- ``detr-cmac``: the improved DETR of :mod:`bench.baselines.detr_cmac` in ``DETRCMACConfig.full()`` on one
+- ``detr-cmac``: the improved DETR of :mod:`bench.methods.detr_cmac` in ``DETRCMACConfig.full()`` on one
   frame of its input size (640x480); linking and CMAC run offline and are not timed.
 - ``blazepose``: MediaPipe's PoseLandmarker (IMAGE mode: person detector + landmark network) on one 256x256
   crop of the first person of the shipped COCO sample, through the method's ``latency_step``. MediaPipe runs
@@ -17,7 +17,8 @@ parameter counts (Tables 1-2), printed beside ours for context. They are not com
 
 import pytest
 
-from bench.registries import baselines, datasets
+from bench.methods.registry import methods as baselines
+from bench.datasets.registry import datasets
 
 # paper 000's compute figures (no timings exist in the paper): Table 1 GFLOPs / params, Table 2 GFLOPs
 PAPER = {"mc-hrnet-am": "0.64 GFLOPs, 1.54 M params (Table 1); 0.65 GFLOPs (Table 2)",
@@ -81,8 +82,8 @@ def test_blazepose_landmarker(benchmark):
     pytest.importorskip("mediapipe")
     import numpy as np
 
-    from bench.baselines.blazepose import BlazePose
-    from bench.errors import ConfigError
+    from bench.methods.blazepose import BlazePose
+    from bench.core.errors import ConfigError
 
     model = BlazePose()
     try:

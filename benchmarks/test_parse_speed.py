@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from bench.datasets import cad60, kard
-from bench.skeletons import CAD60, KARD15
-from bench.types import Episode
+from bench.geometry.skeletons import CAD60, KARD15
+from bench.core.types import Episode
 
 
 def _poses(rng: np.random.Generator, t: int, j: int) -> np.ndarray:

@@ -9,7 +9,8 @@ The paper's figures (D-LSAM on a Meta Quest 3) are printed beside ours; they are
 
 import pytest
 
-from bench.registries import baselines, datasets
+from bench.methods.registry import methods as baselines
+from bench.datasets.registry import datasets
 from bench.tasks import task_impl
 
 FUSION_METHODS = [n for n in baselines if "fusion" in baselines.get(n).tasks]

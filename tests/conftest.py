@@ -19,7 +19,7 @@ def aistpp_episodes():
 
 @pytest.fixture
 def store(tmp_path):
-    from bench.results import Store
+    from bench.run.store import Store
 
     return Store(tmp_path / "store")
 

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bench.registries import baselines
+from bench.methods.registry import methods as baselines
 
 pytest.importorskip("torch")
 pytest.importorskip("cv2")
@@ -24,7 +24,7 @@ def _split(eps, test_subject="s02"):
 
 @pytest.fixture(scope="module")
 def fusion():
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.sim.simulate import simulate_episodes
     from bench.tasks.fusion import FusionTask
 
     train, test = _split(simulate_episodes("dlsam", subjects=2, reps=1, seed=0, classes=("walking", "box step")))
@@ -34,28 +34,24 @@ def fusion():
 
 @pytest.fixture(scope="module")
 def action():
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.sim.simulate import simulate_episodes
 
     return _split(simulate_episodes("kard", subjects=2, reps=1, seed=0, classes=("High arm wave", "Bend", "Walk")))
 
 
 @pytest.fixture(scope="module")
 def video_action(tmp_path_factory):
-    from bench.datasets.gestures import Gestures
-    from bench.datasets.synthetic.synth import synth
+    from bench.sim.registered import GesturesSim
+    from bench.sim.synth import synth
 
     root = synth("gestures", tmp_path_factory.mktemp("g") / "gestures", subjects=2, reps=1, seed=0,
                  classes=("Help", "WantStandUp"))
-
-    class GesturesSim(Gestures):      # named like the registered set: boxes from the simulator's camera
-        name = "gestures-sim"
-
-    return _split(GesturesSim(root).episodes())
+    return _split(GesturesSim(root).episodes())      # the simulated set's adapter carries its camera
 
 
 @pytest.fixture(scope="module")
 def angles():
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.sim.simulate import simulate_episodes
     from bench.tasks.joint_angles import JointAnglesTask
 
     train, test = _split(simulate_episodes("gestures", subjects=2, reps=1, seed=0, classes=("Help", "WantStandUp", "ComeHere")))
@@ -65,7 +61,7 @@ def angles():
 
 @pytest.fixture(scope="module")
 def keypoints():
-    from bench.datasets.synthetic.simulate import rendered_episode, simulate_episodes
+    from bench.sim.simulate import rendered_episode, simulate_episodes
 
     def bgr(ep):
         frames = ep.frames()
@@ -85,11 +81,11 @@ def keypoints():
 
 def _config(name: str):
     """The small configs the methods' own tests train (None: the method's default)."""
-    from tests.baselines.test_detr_cmac import TINY as DETR
-    from tests.baselines.test_dlsam import TOY, TOY_ASSIM
-    from tests.baselines.test_hrnet import TINY as HRNET
-    from tests.baselines.test_joint_angles import SMALL as SPARSE
-    from tests.baselines.test_skeleton_cnn import TOY as CNN
+    from tests.methods.test_detr_cmac import TINY as DETR
+    from tests.methods.test_dlsam import TOY, TOY_ASSIM
+    from tests.methods.test_hrnet import TINY as HRNET
+    from tests.methods.test_joint_angles import SMALL as SPARSE
+    from tests.methods.test_skeleton_cnn import TOY as CNN
 
     cls = baselines.get(name)
     table = {
@@ -137,7 +133,7 @@ def test_prediction_of_an_episode_does_not_depend_on_the_others(name, request, b
     cls = baselines.get(name)
     task = "tracking" if name in ("pose-tracker", "detr-cmac") else TASK[DATA[name]]
     if name == "blazepose":
-        from bench.baselines.blazepose import BlazePoseConfig
+        from bench.methods.blazepose import BlazePoseConfig
 
         try:
             BlazePoseConfig().resolved_model_path()

@@ -77,7 +77,7 @@ def test_bench_export_mcap_writes_predictions_beside_ground_truth(tmp_path):
     import numpy as np
 
     from bench.io.mcap_io import read_mcap
-    from bench.results import Store
+    from bench.run.store import Store
 
     store = tmp_path / "s"
     assert _bench("run", "hold-last", "aistpp", "--store", str(store)).returncode == 0

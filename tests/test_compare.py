@@ -3,13 +3,13 @@ from dataclasses import replace
 import pytest
 
 from bench.cli import main
-from bench.compare import compare_paths, compare_records
-from bench.errors import ConfigError
-from bench.runner import run_cell
+from bench.report.compare import compare_paths, compare_records
+from bench.core.errors import ConfigError
+from bench.run.runner import run_cell
 
 
 def test_compare_two_records_and_two_stores(tmp_path, capsys):
-    from bench.results import Store
+    from bench.run.store import Store
 
     a, b = Store(tmp_path / "a"), Store(tmp_path / "b")
     ra = run_cell("hold-last", "aistpp", store=a)
@@ -42,8 +42,8 @@ def _shifted(rec, delta=0.0, **key):
 
 
 def test_check_reproduction_cell_by_cell(tmp_path, capsys):
-    from bench.compare import EXACT_RTOL, check_paths, tolerance
-    from bench.results import Store
+    from bench.report.compare import EXACT_RTOL, check_paths, tolerance
+    from bench.run.store import Store
 
     a, b = Store(tmp_path / "a"), Store(tmp_path / "b")
     run_cell("hold-last", "aistpp", store=a)
@@ -70,8 +70,8 @@ def test_check_reproduction_cell_by_cell(tmp_path, capsys):
 
 
 def test_trained_methods_get_the_statistical_tolerance(tmp_path):
-    from bench.compare import TRAINED_RTOL, tolerance
-    from bench.results import Store
+    from bench.report.compare import TRAINED_RTOL, tolerance
+    from bench.run.store import Store
 
     s = Store(tmp_path / "s")
     rec = run_cell("hold-last", "aistpp", store=s).record

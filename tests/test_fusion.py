@@ -5,10 +5,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.baselines.ekf import EKF, ConstantVelocityFilter, EKFConfig
-from bench.baselines.hold_last import HoldLast
-from bench.datasets.synthetic.sensors import SmartphoneFullBody
-from bench.tasks import FusionProtocol, FusionTask
+from bench.methods.ekf import EKF, ConstantVelocityFilter, EKFConfig
+from bench.methods.hold_last import HoldLast
+from bench.sensors.streams import SmartphoneFullBody
+from bench.tasks.fusion import FusionProtocol, FusionTask
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +21,7 @@ def default_run(aistpp_episodes):
 
 def test_streams_follow_the_protocol(default_run):
     task, eps, _ = default_run
-    assert [e.labels["delay"] for e in eps] == ["100ms", "400ms"]
+    assert [e.condition["delay"] for e in eps] == ["100ms", "400ms"]
     for ep in eps:
         assert ep.fps == 30.0 and ep.num_frames == 360
         up, full = ep.stream("upper"), ep.stream("full")
@@ -108,7 +108,7 @@ def test_nan_measurements_are_skipped():
 
 
 def test_ekf_config_rejects_bad_values():
-    from bench.errors import ConfigError
+    from bench.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="accel_psd must be a positive number"):
         EKFConfig(accel_psd=-1.0)
@@ -116,7 +116,7 @@ def test_ekf_config_rejects_bad_values():
 
 def test_root_relative_mpjpe_ignores_a_global_offset(default_run):
     """Shifting a whole prediction leaves the root-relative MPJPE unchanged and moves the absolute one."""
-    from bench.types import Prediction
+    from bench.core.types import Prediction
 
     task, eps, _ = default_run
     ep = eps[0]
@@ -129,8 +129,8 @@ def test_root_relative_mpjpe_ignores_a_global_offset(default_run):
 
 
 def test_score_rejects_bad_predictions(default_run):
-    from bench.errors import MethodError
-    from bench.types import Prediction
+    from bench.core.errors import MethodError
+    from bench.core.types import Prediction
 
     task, eps, _ = default_run
     ep = eps[0]
@@ -146,7 +146,7 @@ def test_score_rejects_bad_predictions(default_run):
 
 def test_recorded_streams_are_used_with_the_protocol_delay(aistpp_episodes):
     """A dataset that ships its own streams (D-LSAM's IOBT/TDPT at 60 Hz) keeps them, resampled to 30 fps."""
-    from bench.types import Stream
+    from bench.core.types import Stream
 
     ep = aistpp_episodes[0]
     t = np.arange(ep.num_frames) / ep.fps

@@ -14,8 +14,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bench.errors import BenchError
-from bench.registries import datasets
+from bench.core.errors import BenchError
+from bench.datasets.registry import datasets
 from tests.conftest import SAMPLES
 
 FUZZ = settings(max_examples=40, deadline=None, derandomize=True,
@@ -66,7 +66,7 @@ def _check(adapter: str, root: Path, target: Path, original: bytes, m) -> None:
 
 @pytest.fixture(scope="module")
 def synth_root(tmp_path_factory):
-    from bench.datasets.synthetic.synth import synth
+    from bench.sim.synth import synth
 
     base = tmp_path_factory.mktemp("fuzz")
     roots = {
@@ -124,7 +124,7 @@ def test_mutated_files_load_or_raise_a_bench_error(synth_root, adapter, pick):
 def test_mutated_coco_results_score_or_raise(tmp_path_factory, m):
     import json
 
-    from bench.score import score_coco_keypoints
+    from bench.report.score import score_coco_keypoints
 
     base = tmp_path_factory.mktemp("res")
     gt = SAMPLES / "coco" / "test_coco.json"
@@ -142,8 +142,8 @@ def test_mutated_coco_results_score_or_raise(tmp_path_factory, m):
 @FUZZ
 @given(mutations())
 def test_mutated_run_records_raise_a_store_error(tmp_path_factory, m):
-    from bench.results import Store, record_from_json
-    from bench.runner import run_cell
+    from bench.run.store import Store, record_from_json
+    from bench.run.runner import run_cell
 
     base = tmp_path_factory.mktemp("rec")
     res = run_cell("hold-last", "aistpp", store=Store(base), progress=False) if not (base / "records").exists() else None
@@ -159,8 +159,8 @@ def test_mutated_run_records_raise_a_store_error(tmp_path_factory, m):
 def test_mutated_regression_baselines_raise_a_config_error(tmp_path_factory, m):
     import json
 
-    from bench.regress import compare
-    from bench.results import Store
+    from bench.report.regress import compare
+    from bench.run.store import Store
 
     base = tmp_path_factory.mktemp("base")
     good = json.dumps({"schema_version": 1, "cells": {"c": {"mpjpe@100ms": {
@@ -185,8 +185,8 @@ def test_records_of_any_json_shape_load_or_raise_a_store_error(tmp_path_factory,
     """A stored record with any field replaced by any JSON value: it loads, or one StoreError names it."""
     import json
 
-    from bench.errors import StoreError
-    from bench.results import record_from_json
+    from bench.core.errors import StoreError
+    from bench.run.store import record_from_json
 
     base = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / "results" / "records"
                        / "fusion__aistpp__all__ekf__seed0.json").read_text())
@@ -207,10 +207,10 @@ def test_an_io_fault_at_any_write_of_a_cell_loses_nothing(k, tmp_path, monkeypat
     previous record with matching predictions."""
     import errno
 
-    from bench import results
-    from bench.errors import StoreError
-    from bench.results import Store
-    from bench.runner import run_cell
+    from bench.run import store as results
+    from bench.core.errors import StoreError
+    from bench.run.store import Store
+    from bench.run.runner import run_cell
 
     store = Store(tmp_path / "store")
     run_cell("hold-last", "aistpp", store=store)

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from bench.grid import expand, run_grid
-from bench.results import Store
-from bench.runner import rescore, run_cell
+from bench.run.grid import expand, run_grid
+from bench.run.store import Store
+from bench.run.runner import rescore, run_cell
 
 BENCH = Path(sys.executable).with_name("bench")
 
@@ -115,8 +115,8 @@ def test_two_processes_writing_one_store_lose_nothing(tmp_path):
 def test_rescore_uses_stored_predictions_and_calls_no_method_code(tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from bench.baselines.ekf import EKF
-    from bench.tasks import FusionTask
+    from bench.methods.ekf import EKF
+    from bench.tasks.fusion import FusionTask
 
     store = Store(tmp_path / "s")
     res = run_cell("ekf", "aistpp", store=store)
@@ -143,8 +143,8 @@ def test_rescore_uses_stored_predictions_and_calls_no_method_code(tmp_path, monk
 
 
 def test_rescore_refuses_changed_inputs(tmp_path, monkeypatch):
-    from bench.errors import ConfigError
-    from bench.tasks import FusionTask
+    from bench.core.errors import ConfigError
+    from bench.tasks.fusion import FusionTask
 
     store = Store(tmp_path / "s")
     res = run_cell("hold-last", "aistpp", store=store)

@@ -164,7 +164,7 @@ def _npz_cases(good: bytes) -> dict[str, bytes]:
 
 @pytest.mark.parametrize("case", ["truncated", "garbage", "npy named npz", "huge header", "corrupt deflate"])
 def test_corrupt_truth_sidecars(case, tmp_path):
-    from bench.datasets.synthetic.synth import synth
+    from bench.sim.synth import synth
 
     root = synth("cad60", tmp_path / "c", subjects=1, reps=1, seed=0, classes=("still", "talking on the phone"))
     victim = sorted((root / "truth").glob("*.npz"))[0]
@@ -178,8 +178,8 @@ def test_corrupt_truth_sidecars(case, tmp_path):
 
 @pytest.fixture(scope="module")
 def stored(tmp_path_factory):
-    from bench.results import Store
-    from bench.runner import run_cell
+    from bench.run.store import Store
+    from bench.run.runner import run_cell
 
     store = Store(tmp_path_factory.mktemp("s") / "store")
     run_cell("hold-last", "aistpp", store=store)
@@ -231,15 +231,15 @@ def test_a_file_named_as_the_store(tmp_path):
 
 def test_a_stored_cell_is_skipped_where_no_lock_can_be_taken(stored, tmp_path):
     """A store that cannot be written (read-only, or its locks/ unusable) still answers for stored cells."""
-    from bench.results import Store
-    from bench.runner import run_cell
+    from bench.run.store import Store
+    from bench.run.runner import run_cell
 
     store = Store(tmp_path / "store")
     shutil.copytree(stored.root, store.root)
     shutil.rmtree(store.root / "locks", ignore_errors=True)
     (store.root / "locks").write_text("not a folder")     # every lock attempt fails
     assert run_cell("hold-last", "aistpp", store=store).skipped
-    from bench.errors import StoreError
+    from bench.core.errors import StoreError
 
     with pytest.raises(StoreError, match="cannot take the cell lock"):
         run_cell("ekf", "aistpp", store=store)
@@ -250,10 +250,10 @@ def test_a_failed_write_keeps_the_record_and_its_predictions_together(fails, sto
     """Disk full at either write: the store still holds the old record, and its predictions match its hash."""
     import errno
 
-    from bench import results
-    from bench.errors import StoreError
-    from bench.results import Store
-    from bench.runner import run_cell
+    from bench.run import store as results
+    from bench.core.errors import StoreError
+    from bench.run.store import Store
+    from bench.run.runner import run_cell
 
     store = Store(tmp_path / "store")
     shutil.copytree(stored.root, store.root)
@@ -275,8 +275,8 @@ def test_a_failed_write_keeps_the_record_and_its_predictions_together(fails, sto
 
 
 def test_a_limited_run_does_not_replace_the_full_cell(stored, tmp_path):
-    from bench.results import Store
-    from bench.runner import run_cell
+    from bench.run.store import Store
+    from bench.run.runner import run_cell
 
     store = Store(tmp_path / "store")
     shutil.copytree(stored.root, store.root)
@@ -302,8 +302,8 @@ def test_leaderboard_writes_only_where_it_may(stored, tmp_path):
 
 
 def test_failure_notes_stay_in_the_store(tmp_path):
-    from bench.grid import expand, run_grid
-    from bench.results import Store
+    from bench.run.grid import expand, run_grid
+    from bench.run.store import Store
 
     store = Store(tmp_path / "s" / "store")
     outcomes = run_grid(expand(["../../escape"], ["aistpp"]), store=store, keep_going=True)
@@ -338,7 +338,7 @@ def test_posetrack18_without_its_annotations_is_an_error(tmp_path):
 
 
 def test_a_dlsam_release_file_that_is_not_a_regular_file_is_refused(tmp_path):
-    from bench.datasets.synthetic.synth import synth
+    from bench.sim.synth import synth
 
     root = synth("dlsam", tmp_path / "d", subjects=2, reps=1, seed=0)
     victim = sorted(root.glob("motion_*.pkl"))[0]
@@ -356,7 +356,7 @@ def test_a_huge_bad_line_is_not_echoed(tmp_path):
 
 
 def test_an_infinite_frame_rate_is_refused(tmp_path):
-    from bench.datasets.synthetic.synth import synth
+    from bench.sim.synth import synth
 
     root = synth("gestures", tmp_path / "g", subjects=1, reps=1, seed=0, classes=("Help",))
     meta = json.loads((root / "meta.json").read_text())
@@ -366,12 +366,12 @@ def test_an_infinite_frame_rate_is_refused(tmp_path):
 
 def test_a_corrupt_cached_checkpoint_is_set_aside_and_the_model_retrains(tmp_path, monkeypatch, capfd):
     """skeleton-cnn (torch) and angles-sparse (npz): garbage where the cache holds their fit."""
-    from bench.baselines.joint_angles.sparse import AnglesSparse
-    from bench.baselines.skeleton_cnn import SkeletonCNN
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.methods.joint_angles.sparse import AnglesSparse
+    from bench.methods.skeleton_cnn import SkeletonCNN
+    from bench.sim.simulate import simulate_episodes
     from bench.tasks.joint_angles import JointAnglesTask
-    from tests.baselines.test_joint_angles import SMALL
-    from tests.baselines.test_skeleton_cnn import TOY
+    from tests.methods.test_joint_angles import SMALL
+    from tests.methods.test_skeleton_cnn import TOY
 
     monkeypatch.setenv("BENCH_CACHE", str(tmp_path / "cache"))
     kard = simulate_episodes("kard", subjects=1, reps=2, seed=0, classes=("Bend", "Walk"))

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from bench.leaderboard import build
-from bench.results import DEFAULT_STORE, Store
+from bench.report.leaderboard import build
+from bench.run.store import DEFAULT_STORE, Store
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
@@ -39,7 +39,7 @@ def test_committed_page_renders_sorts_and_filters(tmp_path):
 
 
 def test_sorting_a_two_method_table_in_the_browser(tmp_path, store):
-    from bench.runner import run_cell
+    from bench.run.runner import run_cell
 
     run_cell("hold-last", "aistpp", store=store)
     run_cell("ekf", "aistpp", store=store)

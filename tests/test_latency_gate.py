@@ -1,7 +1,7 @@
 import json
 
 from bench.cli import main
-from bench.latency_gate import check, fingerprint, update
+from bench.report.latency_gate import check, fingerprint, update
 
 
 def _bench_json(path, medians):

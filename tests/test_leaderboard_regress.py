@@ -5,10 +5,10 @@ from pathlib import Path
 import pytest
 
 from bench.cli import main
-from bench.leaderboard import build
-from bench.regress import compare, update_baseline
-from bench.results import record_from_json
-from bench.runner import run_cell
+from bench.report.leaderboard import build
+from bench.report.regress import compare, update_baseline
+from bench.run.store import record_from_json
+from bench.run.runner import run_cell
 
 
 @pytest.fixture
@@ -77,7 +77,7 @@ def test_regress_fails_on_a_missing_cell_and_bad_baseline(filled, tmp_path):
 def test_committed_leaderboards_are_what_the_committed_store_regenerates(tmp_path):
     import shutil
 
-    from bench.results import DEFAULT_STORE, Store
+    from bench.run.store import DEFAULT_STORE, Store
 
     committed = DEFAULT_STORE.parent
     shutil.copytree(DEFAULT_STORE, tmp_path / DEFAULT_STORE.name)   # same relative links as the committed files
@@ -96,9 +96,9 @@ def test_complexity_table_and_pretrained_rows_come_from_the_records(filled, tmp_
     a pre-trained run is its own row, labelled with its pre-training set."""
     base = filled.get("fusion__aistpp__all__ekf__seed0")
     for method, params, flops in (("hrnet-w32", 28.5e6, 15.3e9), ("mc-hrnet-am", 1.65e6, 0.59e9)):
-        rec = replace(base, key={**base.key, "method": method}, complexity={
+        rec = replace(base, key={**base.key, "method": method, "task": "keypoints2d"}, complexity={
             "params": 1.0, "flops": 2.0, "params_paper_config@256x192": params, "flops_paper_config@256x192": flops})
-        filled.write_record(f"fusion__aistpp__all__{method}__seed0", rec)
+        filled.write_record(f"keypoints2d__aistpp__all__{method}__seed0", rec)
     pre = replace(base, key={**base.key, "pretrain": {"dataset": "aistpp-sim", "dataset_revision": "x",
                                                       "split": "all episodes", "synthetic": True}})
     filled.write_record("fusion__aistpp__all__ekf__seed0__pre-aistpp-sim", pre)
@@ -129,8 +129,8 @@ def test_the_sensor_sweep_is_linked_only_where_it_was_written(filled, tmp_path):
 def test_published_records_come_from_committed_code():
     """Every committed record (or, for a re-scored one, the run that made its predictions) has git_dirty false;
     a dirty one would have to be marked in its row, which the committed leaderboards would then show."""
-    from bench.leaderboard import _made_dirty
-    from bench.results import Store
+    from bench.report.leaderboard import _made_dirty
+    from bench.run.store import Store
 
     store = Store(Path(__file__).resolve().parents[1] / "leaderboards" / "results")
     dirty = [p.name for p, r in store.records() if _made_dirty(r.provenance)]

@@ -6,17 +6,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench import registries
-from bench.baselines.base import Method
-from bench.errors import ConfigError
-from bench.runner import run_cell
-from bench.skeletons import COCO17, MPII16, UNITY18, coco17_to_layout, retarget
-from bench.types import Prediction
+from bench.datasets.registry import datasets
+from bench.methods.registry import methods
+from bench.methods.base import Method
+from bench.core.errors import ConfigError
+from bench.run.runner import run_cell
+from bench.geometry.skeletons import COCO17, MPII16, UNITY18, coco17_to_layout, retarget
+from bench.core.types import Prediction
 
 
 @pytest.fixture(scope="module")
 def aist():
-    return registries.datasets.get("aistpp")().episodes()[0]
+    return datasets.get("aistpp")().episodes()[0]
 
 
 def test_retarget_coco17_to_unity18_on_the_real_aistpp_sequence(aist):
@@ -82,12 +83,12 @@ class _NoFineTune(_Recorder):
 @pytest.fixture()
 def recorder():
     for cls in (_Recorder, _NoFineTune):
-        registries.baselines.register(cls.name, cls)
+        methods.register(cls.name, cls)
     _Recorder.calls.clear()
     yield _Recorder
     for cls in (_Recorder, _NoFineTune):
-        registries.baselines._entries.pop(cls.name, None)
-        registries.baselines._loaded.pop(cls.name, None)
+        methods._entries.pop(cls.name, None)
+        methods._loaded.pop(cls.name, None)
 
 
 def test_runner_pretrains_in_the_tested_layout_then_fine_tunes(recorder, tmp_path):

@@ -52,7 +52,7 @@ def test_make_targets_named_in_the_readme_exist():
 def test_readme_tolerance_table_matches_the_methods_numerics():
     """The 'Reproducible on any machine' table names every registered method once, in the row of its
     ``exact_numerics``."""
-    from bench.registries import baselines
+    from bench.methods.registry import methods as baselines
 
     text = README
     lines = [line.strip() for line in text.splitlines()]
@@ -85,8 +85,8 @@ def test_readme_numbers_match_their_records():
     """Inside the README's checked blocks every number with a decimal point names its source in a comment
     beside it: ``<!--r STEM METRIC[:value|ci_low|ci_high|n]-->`` (a run record of the committed store, compared
     at the digits shown) or ``<!--p WHERE-->`` (a paper's own number)."""
-    from bench.paper_claims import CLAIMS
-    from bench.results import Store
+    from bench.report.claims import CLAIMS
+    from bench.run.store import Store
 
     store = Store(REPO / "leaderboards" / "results")
     blocks = _checked_blocks(README)
@@ -97,7 +97,7 @@ def test_readme_numbers_match_their_records():
         loose = re.findall(r"(?<![\w@.\[-])\d+\.\d+(?![\w\]])", bare)
         assert not loose, f"numbers without a source in a checked block: {loose}"
         for shown, kind, ref in _ANNOTATED.findall(block):
-            if kind == "p":       # a paper's number: one of the claims bench/paper_claims.py transcribes
+            if kind == "p":       # a paper's number: one of the claims bench/report/claims.py transcribes
                 digits = len(shown.split(".")[1]) if "." in shown else 0
                 assert any(f"{c.value:.{digits}f}" == shown for c in CLAIMS), f"{shown} ({ref}) is no paper claim"
                 continue

@@ -4,8 +4,9 @@ import textwrap
 
 import pytest
 
-from bench.errors import RegistryError
-from bench.registry import Registry, reset_plugins_for_tests
+from bench.core.errors import RegistryError
+from bench.core.registry import Registry
+from bench.run.plugins import load_plugins, reset_plugins_for_tests
 
 
 def test_register_get_and_duplicate():
@@ -21,7 +22,7 @@ def test_register_get_and_duplicate():
 
 
 def test_unknown_name_suggests_close_match():
-    r: Registry = Registry("method", {"hold-last": ("bench.baselines.hold_last:HoldLast", "ref")})
+    r: Registry = Registry("method", {"hold-last": ("bench.methods.hold_last:HoldLast", "ref")})
     with pytest.raises(RegistryError, match=r"unknown method name 'hold-lst'; did you mean 'hold-last'\?"):
         r.get("hold-lst")
 
@@ -37,10 +38,12 @@ def test_lazy_entry_imports_on_first_get():
 
 
 def test_builtin_registries_resolve_every_entry():
-    from bench.baselines.base import Method
+    from bench.methods.base import Method
     from bench.datasets.base import Dataset
     from bench.metrics.base import Metric
-    from bench.registries import baselines, datasets, metrics
+    from bench.methods.registry import methods as baselines
+    from bench.datasets.registry import datasets
+    from bench.metrics.registry import metrics
 
     for name in datasets:
         assert issubclass(datasets.get(name), Dataset) and datasets.get(name).name == name
@@ -58,25 +61,26 @@ def test_entry_point_plugin_registers(tmp_path, monkeypatch):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: bench-plugin-demo\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[bench.plugins]\ndemo = bench_plugin_demo:register\n")
     (tmp_path / "bench_plugin_demo.py").write_text(textwrap.dedent("""
-        from bench.baselines.hold_last import HoldLast
+        from bench.methods.hold_last import HoldLast
         class Demo(HoldLast):
             name = "demo-plugin"
-        def register(datasets, baselines, metrics):
-            baselines.register("demo-plugin", Demo, description="from a plugin")
+        def register(datasets, methods, metrics):
+            methods.register("demo-plugin", Demo, description="from a plugin")
     """))
     monkeypatch.syspath_prepend(str(tmp_path))
-    from bench import registries
+    from bench.methods.registry import methods
 
     reset_plugins_for_tests()
     try:
-        assert "demo-plugin" in registries.baselines
-        assert registries.baselines.get("demo-plugin").name == "demo-plugin"
+        load_plugins()
+        assert "demo-plugin" in methods
+        assert methods.get("demo-plugin").name == "demo-plugin"
     finally:
-        registries.baselines._entries.pop("demo-plugin", None)
-        registries.baselines._loaded.pop("demo-plugin", None)
+        methods._entries.pop("demo-plugin", None)
+        methods._loaded.pop("demo-plugin", None)
 
 
-@pytest.mark.parametrize("what", ["datasets", "baselines", "metrics", "tasks"])
+@pytest.mark.parametrize("what", ["datasets", "methods", "metrics", "tasks"])
 def test_bench_ls_imports_no_torch(what):
     code = textwrap.dedent(f"""
         import sys

@@ -4,9 +4,10 @@ import os
 import numpy as np
 import pytest
 
-from bench.errors import StoreError
-from bench.results import Store, atomic_write_bytes, record_from_json
-from bench.runner import run_cell
+from bench.core.errors import StoreError
+from bench.core.files import atomic_write_bytes
+from bench.run.store import Store, record_from_json
+from bench.run.runner import run_cell
 
 
 def test_record_carries_provenance_and_round_trips(store):

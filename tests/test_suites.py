@@ -1,10 +1,11 @@
-from bench.registries import baselines, datasets
-from bench.suites import COVERAGE, FULL_ONLY, SUITES, get_suite
+from bench.methods.registry import methods as baselines
+from bench.datasets.registry import datasets
+from bench.run.suites import COVERAGE, FULL_ONLY, SUITES, get_suite
 
 
 def test_every_registered_method_is_covered_by_the_full_suite():
     covered = {e[0] for e in COVERAGE + FULL_ONLY}
-    assert set(baselines) <= covered, f"methods missing from bench.suites.COVERAGE: {set(baselines) - covered}"
+    assert set(baselines) <= covered, f"methods missing from bench.run.suites.COVERAGE: {set(baselines) - covered}"
     for m, d, task, *_ in COVERAGE + FULL_ONLY:
         assert task in baselines.get(m).tasks and d in datasets
 

@@ -6,13 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.analysis.fusion_sensors import SweepResult, crossovers, sweep_sensors
-from bench.baselines.dlsam import DLSAM
-from bench.baselines.ekf import EKF
-from bench.baselines.hold_last import HoldLast
+from bench.report.fusion_sensors import SweepResult, crossovers, sweep_sensors
+from bench.methods.dlsam import DLSAM
+from bench.methods.ekf import EKF
+from bench.methods.hold_last import HoldLast
 from bench.cli import main
-from bench.errors import ConfigError
-from bench.tasks import FusionTask
+from bench.core.errors import ConfigError
+from bench.tasks.fusion import FusionTask
 
 
 def test_the_protocol_point_reproduces_the_task_scores(aistpp_episodes):

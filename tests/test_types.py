@@ -3,9 +3,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bench.errors import ConfigError
-from bench.skeletons import BLAZEPOSE33, COCO17, LAYOUTS, MPII16, convert
-from bench.types import Episode, Skeleton
+from bench.core.errors import ConfigError
+from bench.geometry.skeletons import BLAZEPOSE33, COCO17, LAYOUTS, MPII16, convert
+from bench.core.types import Episode, Skeleton
 
 
 def test_core_types_are_frozen():

@@ -15,6 +15,6 @@ __all__ = ["load"]
 
 def load(name: str, root: str | os.PathLike[str] | None = None) -> list:
     """The episodes of registered dataset ``name`` (``root``: its folder; default ``$BENCH_DATA/NAME`` or the sample)."""
-    from bench.registries import datasets
+    from bench.datasets.registry import datasets
 
     return datasets.get(name)(root=root).episodes()

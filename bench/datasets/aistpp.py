@@ -20,9 +20,9 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from bench.datasets.base import Dataset, SplitProtocol, read_text, safe_pickle_load, single_split
-from bench.errors import DatasetError
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 __all__ = ["AISTPP", "parse_sequence_name", "GENRES", "write"]
 

@@ -12,15 +12,15 @@ from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from bench import safe_io
-from bench.errors import ConfigError, DatasetError
-from bench.types import Episode
+from bench.core import safe_io
+from bench.core.errors import ConfigError, DatasetError
+from bench.core.types import Episode
+from bench.core.paths import REPO_ROOT
 
 __all__ = ["read_text", "Dataset", "DatasetInfo", "Fold", "SplitProtocol", "single_split", "leave_one_group_out",
            "leave_one_subject_out", "random_fraction_split", "data_root", "file_revision", "safe_pickle_load",
            "resample_episode", "REPO_ROOT"]
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = REPO_ROOT / "datasets" / "samples"
 
 
@@ -50,7 +50,7 @@ def file_revision(paths: Iterable[Path], base: Path) -> str:
 
 def read_text(path: Path) -> str:
     """A dataset's text file as str: a regular file within the text size limit, UTF-8 (errors name the file and
-    line, see bench.safe_io)."""
+    line, see bench.core.safe_io)."""
     return safe_io.read_text(path)
 
 
@@ -240,7 +240,7 @@ class Dataset:
 
     def _attach_truth(self, eps: list[Episode]) -> list[Episode]:
         """Simulated datasets ship the clean truth beside the native files (``truth/<episode id>.npz``, see
-        bench.datasets.synthetic.synth); attach it as ``meta["joints3d_true"]`` and ``angles``."""
+        bench.sim.synth); attach it as ``joints3d_true`` and ``angles``."""
         folder = self.root / "truth"
         if not folder.is_dir():
             return eps
@@ -259,7 +259,7 @@ class Dataset:
             if ep.joints3d is not None and joints.shape != ep.joints3d.shape:
                 raise DatasetError(f"truth joints3d {joints.shape} do not match the episode's {ep.joints3d.shape}",
                                    path=path)
-            out.append(replace(ep, angles=angles, meta={**ep.meta, "joints3d_true": joints}))
+            out.append(replace(ep, angles=angles, joints3d_true=joints))
         return out
 
     @property

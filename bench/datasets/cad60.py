@@ -19,7 +19,7 @@ trailing ``,`` of the last line and without the ``END`` line. That variant is re
 episodes have no joints); the ``dataN/`` layout and every skeleton file are read strictly.
 
 Units at load: millimetres → metres; NITE axes kept (x right, y up, z away from the sensor, in metres).
-CAD60 joint order (bench.skeletons.CAD60). 30 fps (the author's code: "// 30 fps").
+CAD60 joint order (bench.geometry.skeletons.CAD60). 30 fps (the author's code: "// 30 fps").
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 import numpy as np
 
-from bench import safe_io
+from bench.core import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
-from bench.errors import ConfigError, DatasetError
-from bench.skeletons import CAD60
-from bench.types import Episode
+from bench.core.errors import ConfigError, DatasetError
+from bench.geometry.skeletons import CAD60
+from bench.core.types import Episode
 
 __all__ = ["CAD60Dataset", "CAD60Skeleton", "LABELS", "ACTIVITIES", "read_activity_labels", "read_skeleton",
            "write", "FPS", "VALUES_PER_LINE"]

@@ -38,11 +38,11 @@ import numpy as np
 
 from bench.datasets.base import Dataset, SplitProtocol, single_split
 from bench.datasets.frames import ImageFrames, iter_frames, write_image
-from bench.errors import ConfigError, DatasetError
+from bench.core.errors import ConfigError, DatasetError
 from bench.io.coco_json import parse_coco_keypoints_gt, read_json
 from bench.metrics.coco import CocoKeypointGT
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 __all__ = ["COCOKeypoints", "write", "parse_images"]
 

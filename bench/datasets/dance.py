@@ -55,10 +55,10 @@ from bench.datasets.base import Dataset, SplitProtocol, random_fraction_split, s
 from bench.datasets.coco import check_names, check_visibility, parse_images
 from bench.datasets.frames import ImageFrames, VideoFrames, iter_frames, write_image, write_video
 from bench.datasets.posetrack18 import stack_persons
-from bench.errors import ConfigError, DatasetError
+from bench.core.errors import ConfigError, DatasetError
 from bench.io.coco_json import parse_coco_keypoints_gt, read_json
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 __all__ = ["Dance", "write", "MOVES", "TEMPOS"]
 

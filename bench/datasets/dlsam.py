@@ -13,7 +13,7 @@ Each file is a pickled dict::
 
 ``invalid_indices`` is optional (the authors' loader defaults it to ``[]``). Frames are at exactly 60 Hz; the
 three streams of a sequence may differ in length (the authors' loader uses the shortest). Joints are the 18
-Unity Humanoid bones of ``bench.skeletons.UNITY18``, root Hips (index 0), Y up, metres. IOBT (Meta Quest 3
+Unity Humanoid bones of ``bench.geometry.skeletons.UNITY18``, root Hips (index 0), Y up, metres. IOBT (Meta Quest 3
 inside-out body tracking) supplies the first 10 bones, Hips .. RightHand: the authors' code indexes those 10
 out of the array (``positions_iobt[:, upper_body_indices]``), so an IOBT array of 10 or of 18 joints is
 accepted, and only the first 10 are kept. Any other joint count (e.g. a raw 54-bone Unity export) is refused.
@@ -39,9 +39,9 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from bench.datasets.base import Dataset, SplitProtocol, safe_pickle_load, single_split
-from bench.errors import DatasetError
-from bench.skeletons import UNITY18
-from bench.types import Episode, Stream
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import UNITY18
+from bench.core.types import Episode, Stream
 
 __all__ = ["DLSAM", "write", "FPS", "CATEGORIES", "SOURCES", "UPPER_JOINTS"]
 

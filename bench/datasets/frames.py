@@ -23,8 +23,8 @@ from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
-from bench import safe_io
-from bench.errors import ConfigError, DatasetError
+from bench.core import safe_io
+from bench.core.errors import ConfigError, DatasetError
 
 __all__ = ["ImageFrames", "VideoFrames", "read_image", "probe_video", "iter_frames", "write_image",
            "write_video"]

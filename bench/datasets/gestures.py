@@ -16,7 +16,7 @@ format**, which the simulator writes and into which a copy of the real recording
 Frames are **0-based and inclusive**: a row ``p01,p01_t01,Help,30,89`` is the 60 frames 30..89 of
 ``p01_t01``. Every video named in labels.csv needs a video file, a mocap file or both; ``end_frame`` must lie
 inside the recording (mocap ``T``; the video's frame count where there is no mocap). ``skeleton`` names a layout
-of bench.skeletons (default coco17); ``gestures`` lists the allowed class names (default: the 8 of paper 002's
+of bench.geometry.skeletons (default coco17); ``gestures`` lists the allowed class names (default: the 8 of paper 002's
 experiments). One Episode per labelled instance, arrays sliced to its frames, a lazy ``frames`` reader of the
 video segment (OpenCV) when the video exists.
 """
@@ -31,11 +31,11 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from bench import safe_io
+from bench.core import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out
-from bench.errors import DatasetError
-from bench.skeletons import LAYOUTS
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import LAYOUTS
+from bench.core.types import Episode
 
 __all__ = ["Gestures", "GESTURES", "ANGLES", "COLUMNS", "write"]
 

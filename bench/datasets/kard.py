@@ -10,7 +10,7 @@ On disk (``<root>``, searched recursively, so the archive's own folder nesting m
 
 ``AA`` is the activity 01-18, ``SS`` the subject, ``NN`` the repetition. Line order within a frame block:
 Head, Neck, RightShoulder, RightElbow, RightHand, LeftShoulder, LeftElbow, LeftHand, Torso, RightHip, RightKnee,
-RightFoot, LeftHip, LeftKnee, LeftFoot (bench.skeletons.KARD15).
+RightFoot, LeftHip, LeftKnee, LeftFoot (bench.geometry.skeletons.KARD15).
 
 Units at load: realworld mm → metres (OpenNI axes kept: x right, y up, z away from the sensor); screen u, v
 stay pixels and go to ``Episode.joints2d (T, 1, 15, 3)`` with a visibility (2 inside the 640x480 image with a
@@ -27,11 +27,11 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from bench import safe_io
+from bench.core import safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
-from bench.errors import DatasetError
-from bench.skeletons import KARD15
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import KARD15
+from bench.core.types import Episode
 
 __all__ = ["KARD", "ACTIVITIES", "FPS", "IMAGE_SIZE", "parse_take_name", "read_joint_file", "write"]
 

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Sequence
 
 from bench.datasets.base import Dataset
-from bench.errors import DatasetError
+from bench.core.errors import DatasetError
 from bench.io.mcap_io import read_mcap, write_episodes_mcap
-from bench.types import Episode, Prediction
+from bench.core.types import Episode, Prediction
 
 __all__ = ["MCAPSkeleton", "write"]
 

@@ -23,21 +23,22 @@ Conversions at load (once):
   ``15 x scale`` px (``center_y += 15 / 200 * scale_px``, "to avoid cropping limbs") and HRNet then enlarges the
   box by 1.25; ``mmpose_center_shift=True`` applies the shift, the default keeps the annotated centre.
 
-MPII16 joint order (:data:`bench.skeletons.MPII16`): r_ankle, r_knee, r_hip, l_hip, l_knee, l_ankle, pelvis,
+MPII16 joint order (:data:`bench.geometry.skeletons.MPII16`): r_ankle, r_knee, r_hip, l_hip, l_knee, l_ankle, pelvis,
 thorax, upper_neck, head_top, r_wrist, r_elbow, r_shoulder, l_shoulder, l_elbow, l_wrist.
 
 After loading, per image (``P`` persons of that image in file order, ``T = 1``, ``fps`` 0)::
 
     joints2d (1, P, 16, 3)   x, y 0-based pixels, v in {0, 1}
     boxes    (1, P, 4)       x, y, w, h pixels (NaN where the file's centre is -1, i.e. unknown)
+    head_boxes None          (the JSON conversion has none; see below)
     meta     image, center (P, 2) 0-based px (unshifted), scale (P,) in 200-px units, person_index (P,) the
-             persons' positions in the file, head_boxes None, head_size_source (a sentence)
+             persons' positions in the file, head_size_source (a sentence)
 
 **Head boxes**: the JSON conversion has none; the official ones are in the separate ground-truth file
 ``mpii_gt_val.mat`` (or ``gt_valid.mat``) that HRNet and MMPose evaluate against. When one lies beside the
 annotation file (or in the root), the adapter reads it (:func:`bench.io.mpii_mat.read_mpii_gt`), checks that its
 first persons are the JSON's persons in file order (joints within 1 px, the same annotated joints) and attaches
-``meta["head_boxes"] (1, P, 4)`` (x, y, w, h, 0-based px): PCKh then uses the official head size, 0.6 x the box
+``Episode.head_boxes (1, P, 4)`` (x, y, w, h, 0-based px): PCKh then uses the official head size, 0.6 x the box
 diagonal. Without it, ``head_boxes`` is None and PCKh falls back to the calibrated substitute
 (:data:`bench.metrics.pck.SEGMENT_TO_HEAD_SIZE` x the head_top – upper_neck segment); ``meta["head_size_source"]``
 says which, and so does every row.
@@ -54,10 +55,10 @@ import numpy as np
 
 from bench.datasets.base import Dataset, SplitProtocol, single_split
 from bench.datasets.frames import ImageFrames, iter_frames, write_image
-from bench.errors import ConfigError, DatasetError
+from bench.core.errors import ConfigError, DatasetError
 from bench.io.coco_json import read_json
-from bench.skeletons import MPII16
-from bench.types import Episode
+from bench.geometry.skeletons import MPII16
+from bench.core.types import Episode
 
 __all__ = ["MPII", "write", "PIXEL_STD", "HEAD_SIZE_SOURCE", "GT_MAT_NAMES"]
 
@@ -179,9 +180,9 @@ class MPII(Dataset):
             episodes.append(Episode(
                 id=Path(image).stem, dataset=self.name, subject="", fps=0.0, skeleton=MPII16,
                 joints2d=joints[None], boxes=boxes[None], frames=ImageFrames([file]),
+                head_boxes=None if heads is None else heads[[p[0] for p in persons]][None],
                 meta={"image": image, "center": centers, "scale": scales,
                       "person_index": np.array([p[0] for p in persons]),
-                      "head_boxes": None if heads is None else heads[[p[0] for p in persons]][None],
                       "head_size_source": head_source, "center_shift": self.mmpose_center_shift},
             ))
         return episodes

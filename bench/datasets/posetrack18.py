@@ -27,8 +27,10 @@ slot order is file order within each frame, identity is ``track_ids``)::
     joints2d  (T, P, 17, 3)  x, y pixels as stored, v in {0, 1}; empty slots NaN, NaN, 0
     track_ids (T, P)         int, -1 in empty slots
     boxes     (T, P, 4)      x, y, w, h pixels; NaN where empty or the file has no bbox
-    meta      head_boxes (T, P, 4) xywh px from bbox_head (NaN where absent; PCKh head size is
-              0.6 x diagonal, as poseval computes it), labelled (T,) bool from is_labeled, frame_ids (T,),
+    head_boxes (T, P, 4)     xywh px from bbox_head (NaN where absent; PCKh head size is 0.6 x diagonal, as
+                             poseval computes it)
+    labelled  (T,)           bool from is_labeled
+    meta      frame_ids (T,),
               image_ids (T,), ann_ids (T, P) (-1 empty), file_names (T,), vid_id, nframes (the video's length
               as declared), ignore_regions: per frame a tuple of (K, 2) polygons in pixels
     frames    lazy reader of the listed images: frames() -> (T, H, W, 3) uint8 BGR
@@ -52,10 +54,10 @@ import numpy as np
 from bench.datasets.base import Dataset, SplitProtocol, single_split
 from bench.datasets.coco import check_names, parse_images
 from bench.datasets.frames import ImageFrames, VideoFrames, iter_frames, probe_video, write_image
-from bench.errors import ConfigError, DatasetError
+from bench.core.errors import ConfigError, DatasetError
 from bench.io.coco_json import read_json
-from bench.skeletons import POSETRACK17
-from bench.types import Episode
+from bench.geometry.skeletons import POSETRACK17
+from bench.core.types import Episode
 
 __all__ = ["PoseTrack18", "POSETRACK17", "write", "stack_persons", "DEFAULT_FPS"]
 
@@ -240,7 +242,8 @@ class PoseTrack18(Dataset):
                 boxes=arrays["boxes"],                                        # (T, P, 4) xywh px
                 track_ids=arrays["track_ids"],                                # (T, P), -1 empty
                 frames=ImageFrames(files, sizes),
-                meta={"head_boxes": arrays["head_boxes"], "labelled": labelled, "ann_ids": arrays["ann_ids"],
+                head_boxes=arrays["head_boxes"], labelled=labelled,
+                meta={"ann_ids": arrays["ann_ids"],
                       "frame_ids": np.array(fids, dtype=np.int64),
                       "image_ids": np.array([im["id"] for im in ims], dtype=np.int64),
                       "file_names": tuple(im["file_name"] for im in ims), "vid_id": vid, "nframes": nframes,
@@ -278,8 +281,8 @@ class PoseTrack18(Dataset):
             out.append(Episode(
                 id=folder.name, dataset=self.name, subject="", fps=fps, skeleton=POSETRACK17,
                 joints2d=empty["joints2d"], boxes=empty["boxes"], track_ids=empty["track_ids"], frames=frames,
-                meta={"head_boxes": empty["head_boxes"], "labelled": np.zeros(t, dtype=bool),
-                      "ann_ids": empty["ann_ids"], "frame_ids": np.arange(t), "vid_id": folder.name,
+                head_boxes=empty["head_boxes"], labelled=np.zeros(t, dtype=bool),
+                meta={"ann_ids": empty["ann_ids"], "frame_ids": np.arange(t), "vid_id": folder.name,
                       "nframes": t, "ignore_regions": ((),) * t, "fps_assumed": assumed, "unlabelled_clip": True,
                       "video_file": str(mp4s[0].relative_to(self.root)) if mp4s else None},
             ))
@@ -317,8 +320,8 @@ def write(episodes: Sequence[Episode], root: Path, *, split: str = "val", jpeg_q
         tracks = np.asarray(ep.track_ids) if ep.track_ids is not None else np.tile(np.arange(p_n), (t_n, 1))
         vid = str(ep.meta.get("vid_id", ep.id.split("_")[0]))
         base = int(f"1{int(vid):06d}0000") if vid.isdigit() and len(vid) <= 6 else 10**10 + 10**4 * i
-        labelled = np.asarray(ep.meta.get("labelled", np.ones(t_n, dtype=bool)))
-        heads = ep.meta.get("head_boxes")
+        labelled = np.asarray(ep.labelled if ep.labelled is not None else np.ones(t_n, dtype=bool))
+        heads = ep.head_boxes
         images, anns = [], []
         n_written = 0
         for t, img in enumerate(iter_frames(ep.frames, f"episode {ep.id!r}")):

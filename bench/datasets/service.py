@@ -17,7 +17,7 @@ may leave the view, where NITE holds the last position and sets pos_conf 0), No 
 label file is a DatasetError naming the file and line.
 
 Units at load: millimetres → metres; NITE axes kept (x right, y up, z away from the sensor, in metres).
-CAD60 joint order (bench.skeletons.CAD60). 30 fps (paper 003: "skeleton tracking at 30 fps").
+CAD60 joint order (bench.geometry.skeletons.CAD60). 30 fps (paper 003: "skeleton tracking at 30 fps").
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from typing import Mapping, Sequence
 
 from bench.datasets import cad60
 from bench.datasets.base import SplitProtocol
-from bench.errors import DatasetError
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.core.types import Episode
 
 __all__ = ["ServiceRobot", "ACTIVITIES", "INTERACTIONS", "NO_ACTIVITY", "KIND", "read_activity_labels", "write"]
 

@@ -1,7 +1,7 @@
 """COCO keypoint files: a ground-truth ``person_keypoints_*.json`` and a results list, read into the arrays of
 :mod:`bench.metrics.coco`.
 
-Every malformed input is a :class:`bench.errors.DatasetError` naming the file (and the line for invalid JSON), the
+Every malformed input is a :class:`bench.core.errors.DatasetError` naming the file (and the line for invalid JSON), the
 annotation (index and id) and what was expected. The fast path converts whole columns at once; only when that
 fails is the file walked again to find the first bad entry, so valid files pay for no per-entry checks in Python.
 
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.errors import DatasetError
+from bench.core.errors import DatasetError
 from bench.metrics.coco import CocoKeypointDetections, CocoKeypointGT
 
 __all__ = ["read_json", "load_coco_keypoints_gt", "load_coco_keypoint_results", "parse_coco_keypoints_gt",
@@ -41,8 +41,8 @@ _RES_KEYS = ("image_id", "category_id", "keypoints", "score")
 
 def read_json(path: str | PathLike[str]) -> Any:
     """The parsed JSON of ``path``; one DatasetError (with the line where there is one) for a file that is not
-    a regular file, is over the JSON size limit, is not UTF-8 or not valid JSON (bench.safe_io)."""
-    from bench import safe_io
+    a regular file, is over the JSON size limit, is not UTF-8 or not valid JSON (bench.core.safe_io)."""
+    from bench.core import safe_io
 
     return safe_io.read_json(path)
 

@@ -31,8 +31,8 @@ from typing import Sequence
 
 import numpy as np
 
-from bench.errors import ConfigError
-from bench.types import Episode, Prediction
+from bench.core.errors import ConfigError
+from bench.core.types import Episode, Prediction
 
 __all__ = ["export_lerobot", "episode_state", "require_lerobot", "TASK_LABELS"]
 

@@ -21,6 +21,9 @@ confidence is ``float32``. Metadata records ``hri_bench.episode`` (one per episo
 subject, fps, skeleton, labels, frame count, streams) and ``hri_bench.run`` (method) make the read exact;
 without them (a recording from elsewhere) episodes are found from the topic names, the fps from the median
 stamp step and the skeleton from the message's ``layout`` and ``joint_names``.
+
+Kept as one module: the writer and the reader of one set of topics, schemas and metadata keys, which must change
+together.
 """
 
 from __future__ import annotations
@@ -35,12 +38,12 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from bench.errors import ConfigError, DatasetError, StoreError
-from bench.skeletons import LAYOUTS
-from bench.types import Episode, Prediction, Skeleton, Stream
+from bench.core.errors import ConfigError, DatasetError, StoreError
+from bench.geometry.skeletons import LAYOUTS
+from bench.core.types import Episode, Prediction, Skeleton, Stream
 
 __all__ = ["SKELETON_TYPE", "SKELETON_MSGDEF", "IMAGE_TYPE", "IMAGE_MSGDEF", "McapRecording", "write_episodes_mcap",
-           "read_mcap", "read_skeleton_mcap", "export_run_mcap", "topic_prefixes"]
+           "read_mcap", "read_skeleton_mcap", "topic_prefixes"]
 
 SKELETON_TYPE = "hri_bench_msgs/msg/Skeleton"
 IMAGE_TYPE = "sensor_msgs/msg/Image"
@@ -59,7 +62,7 @@ uint32 nanosec
 """
 SKELETON_MSGDEF = f"""# One instant of P persons' joints of one layout, person-major: positions[p * J + j].
 std_msgs/Header header
-string layout                      # bench.skeletons layout name, e.g. coco17, unity18
+string layout                      # bench.geometry.skeletons layout name, e.g. coco17, unity18
 string[] joint_names               # (J,)
 int32[] track_ids                  # (P,) person ids, -1 where none; empty for a single untracked person
 geometry_msgs/Point[] positions    # (P*J,) metres (3D) or pixels with z = 0 (2D); NaN where missing
@@ -449,33 +452,3 @@ def _frames_reader(path: Path, topic: str):
 def read_skeleton_mcap(path: str | PathLike[str]) -> list[Episode]:
     """The episodes of a recording (ground truth and sensor streams; predictions are left out)."""
     return list(read_mcap(path).episodes)
-
-
-def export_run_mcap(store, record_path: str | PathLike[str], out_path: str | PathLike[str], *,
-                    episodes: Sequence[Episode]) -> Path:
-    """Write a stored run's predictions beside the ground truth of ``episodes`` to ``out_path``.
-
-    ``store`` is a :class:`bench.results.Store`; ``record_path`` a record file (absolute, or relative to the
-    store root). ``episodes`` are the episodes the run predicted, as the task prepared them (for fusion, one
-    per sequence and delay, ids ``<seq>@100ms``); the CLI (``bench export mcap RUN``) builds them from the
-    record's dataset, split and task. Every stored prediction must have its episode.
-    """
-    from bench.results import read_record
-
-    rp = Path(record_path)
-    if not rp.is_absolute() and not rp.is_file():
-        rp = Path(store.root) / rp
-    try:
-        record = read_record(rp)
-    except OSError as exc:
-        raise StoreError(f"{rp}: cannot read the run record ({exc.strerror})") from None
-    preds = store.load_predictions(record)
-    by_id = {e.id: e for e in episodes}
-    missing = [p.episode_id for p in preds if p.episode_id not in by_id]
-    if missing:
-        raise StoreError(f"{rp}: {len(missing)} stored predictions have no episode among the {len(by_id)} given "
-                         f"(first: {missing[:3]}); pass the episodes the run predicted")
-    key = dict(record.key)
-    method = f"{key.get('method', '')}@{key.get('method_version', '')}"
-    return write_episodes_mcap(out_path, [by_id[p.episode_id] for p in preds], preds, method=method,
-                               run={"key": key})

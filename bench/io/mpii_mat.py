@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import safe_io
-from bench.errors import DatasetError
+from bench.core import safe_io
+from bench.core.errors import DatasetError
 
 __all__ = ["MpiiGroundTruth", "MPII_MAT_JOINTS", "read_mpii_gt", "read_mpii_preds"]
 
-# the names of dataset_joints, in MPII-16 order (bench.skeletons.MPII16)
+# the names of dataset_joints, in MPII-16 order (bench.geometry.skeletons.MPII16)
 MPII_MAT_JOINTS = ("rank", "rkne", "rhip", "lhip", "lkne", "lank", "pelv", "thor", "neck", "head", "rwri", "relb",
                    "rsho", "lsho", "lelb", "lwri")
 

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.metrics.base import as_float_array
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
 
 __all__ = ["AlignmentResult", "align_offset", "feature_variation", "resample_nearest", "trajectory_variation"]
 

@@ -7,10 +7,10 @@ from typing import Callable
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.types import Direction, MetricSpec
+from bench.core.errors import MetricError
+from bench.core.types import Direction, MetricSpec
 
-__all__ = ["Metric", "as_float_array", "check_same_shape"]
+__all__ = ["Metric", "check_same_shape"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -27,15 +27,6 @@ class Metric:
     @property
     def spec(self) -> MetricSpec:
         return MetricSpec(self.name, self.direction, self.unit, self.description)
-
-
-def as_float_array(x: object, name: str) -> np.ndarray:
-    """``x`` as a float64 array, or a MetricError that says what was found."""
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise MetricError(f"{name}: expected an array of numbers, got {type(x).__name__} ({exc})") from None
-    return arr
 
 
 def check_same_shape(pred: np.ndarray, target: np.ndarray, expected: str) -> None:

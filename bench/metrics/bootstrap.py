@@ -6,8 +6,8 @@ from typing import Callable
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.metrics.base import as_float_array
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
 
 __all__ = ["bootstrap_ci", "bootstrap_mean_ci"]
 

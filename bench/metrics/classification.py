@@ -13,8 +13,9 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.metrics.base import Metric, as_float_array
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
+from bench.metrics.base import Metric
 
 __all__ = [
     "accuracy",

@@ -23,6 +23,9 @@ Choices where pycocotools has no defined behaviour (it crashes or computes nonse
 - A detection keypoint with a non-finite x or y counts as a miss: its term of the OKS mean is 0 (pycocotools would
   propagate NaN and then *match* the detection, since ``NaN < t`` is False). Its area ignores non-finite keypoints.
 - No detections at all gives AP/AR 0 where there is GT (pycocotools' ``loadRes`` raises on an empty list).
+
+Kept as one module: one algorithm (OKS, per-image matching, accumulation, the ten summary statistics) in the order
+of pycocotools' COCOeval, for side-by-side reading.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.base import Metric
 
 __all__ = [

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 
 __all__ = ["count_params", "count_flops", "complexity"]
 

@@ -11,8 +11,9 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from bench.errors import MetricError
-from bench.metrics.base import Metric, as_float_array
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
+from bench.metrics.base import Metric
 
 __all__ = [
     "ActionAccuracy", "action_tracking_accuracy",

@@ -12,7 +12,7 @@ For every localisation threshold ``alpha`` in 0.05, 0.10, ..., 0.95:
 - ``HOTA = sqrt(DetA x AssA)``, ``OWTA = sqrt(DetRe x AssA)``, ``LocA`` the mean similarity of the true positives.
 
 The reported values are the means over the 19 thresholds; the per-alpha curves are kept. Similarity is any
-score in [0, 1]: box IoU (:func:`bench.metrics.tracking.box_iou_xywh`) for boxes, a keypoint similarity (OKS)
+score in [0, 1]: box IoU (:func:`bench.geometry.boxes.box_iou_xywh`) for boxes, a keypoint similarity (OKS)
 for poses (PoseTrack21's pose HOTA). Sequences combine as TrackEval combines them: counts summed, association
 scores weighted by true positives. Checked against TrackEval 1.3.0's ``HOTA`` to 1e-12 (tests/metrics/test_hota.py).
 """

@@ -9,21 +9,11 @@ from typing import Callable
 
 import numpy as np
 
-from bench.errors import ConfigError
-from bench.types import LatencyStats
+from bench.core.errors import ConfigError
+from bench.core.provenance import thread_count
+from bench.core.types import LatencyStats
 
-__all__ = ["measure_latency", "thread_count"]
-
-
-def thread_count() -> int:
-    """Threads the timed code may use: torch's setting when torch is loaded, else OMP_NUM_THREADS or the CPUs."""
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        return int(torch.get_num_threads())
-    env = os.environ.get("OMP_NUM_THREADS")
-    if env and env.isdigit():
-        return int(env)
-    return os.cpu_count() or 1
+__all__ = ["measure_latency"]
 
 
 def measure_latency(step: Callable[[], object], *, warmup: int = 10, iterations: int = 100,

@@ -23,8 +23,9 @@ from typing import Literal
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.metrics.base import Metric, as_float_array
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
+from bench.metrics.base import Metric
 
 __all__ = [
     "MPII_GROUPS",
@@ -48,7 +49,7 @@ __all__ = [
 
 Convention = Literal["mmpose", "hrnet"]
 
-# MPII joint order (bench.skeletons.MPII16): 0 r_ankle, 1 r_knee, 2 r_hip, 3 l_hip, 4 l_knee, 5 l_ankle, 6 pelvis,
+# MPII joint order (bench.geometry.skeletons.MPII16): 0 r_ankle, 1 r_knee, 2 r_hip, 3 l_hip, 4 l_knee, 5 l_ankle, 6 pelvis,
 # 7 thorax, 8 upper_neck, 9 head_top, 10 r_wrist, 11 r_elbow, 12 r_shoulder, 13 l_shoulder, 14 l_elbow, 15 l_wrist.
 MPII_NUM_JOINTS = 16
 MPII_UPPER_NECK = 8

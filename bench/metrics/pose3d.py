@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.errors import MetricError
-from bench.metrics.base import Metric, as_float_array, check_same_shape
+from bench.core.errors import MetricError
+from bench.core.arrays import as_float_array
+from bench.metrics.base import Metric, check_same_shape
 
 __all__ = ["mpjpe", "per_joint_errors", "MPJPE"]
 

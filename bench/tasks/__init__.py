@@ -7,12 +7,12 @@ method's predictions against them (``score``). Only the task decides which metri
 from __future__ import annotations
 
 import importlib
-from typing import Protocol, Sequence
 
-from bench.errors import ConfigError
-from bench.types import Episode, MetricSpec, MetricValue, Prediction, Task
+from bench.core.errors import ConfigError
+from bench.core.types import MetricSpec, Task
+from bench.tasks.base import TaskBase
 
-__all__ = ["TASKS", "TaskImpl", "FusionProtocol", "FusionTask", "get_task", "task_impl"]
+__all__ = ["TASKS", "get_task", "task_impl"]
 
 
 def _spec(name: str, direction: str, unit: str, description: str) -> MetricSpec:
@@ -99,16 +99,6 @@ def get_task(name: str) -> Task:
     return TASKS[name]
 
 
-class TaskImpl(Protocol):
-    spec: Task
-
-    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]: ...
-
-    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]: ...
-
-    def protocol_hash(self) -> str: ...
-
-    def inputs_hash(self) -> str: ...
 
 
 # Implementations, imported on first use: "task name" -> "module:Class".
@@ -117,18 +107,9 @@ _IMPLS = {"fusion": "bench.tasks.fusion:FusionTask", "action": "bench.tasks.acti
           "keypoints2d": "bench.tasks.keypoints2d:Keypoints2DTask"}
 
 
-def task_impl(name: str) -> TaskImpl:
+def task_impl(name: str) -> TaskBase:
     spec = get_task(name)
     if name not in _IMPLS:
         raise ConfigError(f"task {name!r} is declared but not runnable yet (runnable: {', '.join(_IMPLS)})")
     module, _, attr = _IMPLS[spec.name].partition(":")
     return getattr(importlib.import_module(module), attr)()
-
-
-def __getattr__(name: str):
-    # bench.tasks.FusionTask / FusionProtocol stay importable from here
-    if name in ("FusionTask", "FusionProtocol"):
-        from bench.tasks import fusion
-
-        return getattr(fusion, name)
-    raise AttributeError(f"module 'bench.tasks' has no attribute {name!r}")

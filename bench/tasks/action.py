@@ -7,33 +7,34 @@ when there is a single subject). The record's extras hold the confusion matrix a
 
 from __future__ import annotations
 
-import hashlib
-import json
 from typing import Sequence
 
 import numpy as np
 
-from bench.errors import ConfigError, MethodError
+from bench.core.errors import ConfigError, MethodError
+from bench.core.hashing import bytes_hash, stable_hash
 from bench.metrics.bootstrap import bootstrap_ci
 from bench.metrics.classification import accuracy, confusion_matrix, macro_f1, mean_class_accuracy, per_subject_accuracy
 from bench.tasks import TASKS
-from bench.types import Episode, MetricValue, Prediction
+from bench.tasks.base import TaskBase
+from bench.core.types import Episode, MetricValue, Prediction
 
 __all__ = ["ActionTask"]
 
 LABEL = "action"
 
 
-class ActionTask:
+class ActionTask(TaskBase):
     spec = TASKS["action"]
     bootstrap_resamples = 1000
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "action", "v": 1, "label": LABEL, "resamples": self.bootstrap_resamples})
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        # in insertion order, unlike the other tasks' (the committed records carry this hash)
+        return stable_hash({"task": "action", "v": 1, "label": LABEL, "resamples": self.bootstrap_resamples},
+                           sort_keys=False, default=None)
 
     def inputs_hash(self) -> str:
-        return hashlib.sha256(b"action-inputs-v1").hexdigest()[:12]
+        return bytes_hash(b"action-inputs-v1")
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
         """Episodes as they are; each must carry labels['action']."""

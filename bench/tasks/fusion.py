@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import asdict, dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
 
 from bench.datasets.base import resample_episode
-from bench.datasets.synthetic.sensors import SmartphoneFullBody, VRUpperBody
-from bench.errors import ConfigError, MethodError, MetricError
+from bench.sensors.streams import SmartphoneFullBody, VRUpperBody
+from bench.core.errors import ConfigError, MethodError, MetricError
+from bench.core.hashing import stable_hash
 from bench.metrics.bootstrap import bootstrap_mean_ci
 from bench.metrics.pose3d import per_joint_errors
-from bench.skeletons import retarget, root_relative
+from bench.geometry.skeletons import retarget, root_relative
 from bench.tasks import TASKS
-from bench.types import Episode, MetricValue, Prediction, Skeleton
+from bench.tasks.base import ReportFigure, TaskBase
+from bench.core.types import Episode, MetricValue, Prediction, Skeleton
 
 __all__ = ["FusionProtocol", "FusionTask"]
 
@@ -38,7 +38,10 @@ def _ms(delay: float) -> str:
     return f"{int(round(delay * 1000))}ms"
 
 
-class FusionTask:
+class FusionTask(TaskBase):
+    figures = (ReportFigure("analysis/fusion_sensors.png", "fusion sensor sweep",
+                            "How the filters fare as the phone stream gets noisier (`bench sweep-sensors`, an analysis "
+                            "computed outside the store, with its provenance in `analysis/fusion_sensors.json`):"),)
     """Simulates the two streams from ground truth (where the data has none) and scores MPJPE per delay."""
 
     spec = TASKS["fusion"]
@@ -52,19 +55,17 @@ class FusionTask:
 
     def protocol_hash(self) -> str:
         """Everything that decides the numbers: the inputs and the scoring."""
-        blob = json.dumps({"task": "fusion", "v": 3, **asdict(self.protocol)}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "fusion", "v": 3, **asdict(self.protocol)})
 
     def inputs_hash(self) -> str:
         """What ``prepare`` depends on: stored predictions can be re-scored while this stays the same."""
         p = self.protocol
-        blob = json.dumps({"task": "fusion", "v": 1, "fps": p.fps, "delays": p.delays, "upper": asdict(p.upper),
-                           "full": asdict(p.full)}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "fusion", "v": 1, "fps": p.fps, "delays": p.delays, "upper": asdict(p.upper),
+                            "full": asdict(p.full)})
 
     def adapt_layout(self, episodes: Sequence[Episode], target: Skeleton) -> list[Episode]:
         """Episodes of another joint layout as ``target`` (pre-training on AIST++ for the D-LSAM set, paper 001
-        4.2): the ground truth is retargeted (:func:`bench.skeletons.retarget`); recorded streams and per-joint
+        4.2): the ground truth is retargeted (:func:`bench.geometry.skeletons.retarget`); recorded streams and per-joint
         confidences are dropped, so :meth:`prepare` simulates the streams in the target layout."""
         out = []
         for ep in episodes:
@@ -93,8 +94,8 @@ class FusionTask:
                 else:
                     upper = self.protocol.upper.stream(base, seed)
                     full = replace(self.protocol.full, delay=d).stream(base, seed)
-                out.append(replace(base, id=f"{ep.id}@{_ms(d)}", streams=(upper, full),
-                                   labels={**base.labels, "delay": _ms(d), "source_episode": ep.id}))
+                out.append(replace(base, id=f"{ep.id}@{_ms(d)}", streams=(upper, full), source_id=ep.id,
+                                   condition={"delay": _ms(d)}))
         return out
 
     # (metric prefix, joints, root-relative?) — paper 001's code centres every stream and the truth on the root
@@ -110,7 +111,7 @@ class FusionTask:
         for d in self.protocol.delays:
             tag = _ms(d)
             scored = [(ep, self._errors(ep, by_id.get(ep.id), start)) for ep in episodes
-                      if ep.labels.get("delay") == tag]
+                      if ep.condition.get("delay") == tag]
             if not scored:
                 continue  # a subset of the prepared episodes (e.g. --limit) may leave out a delay
             groups = [("", [err for _, err in scored], self._VARIANTS)]

@@ -2,11 +2,11 @@
 
 Input: a Kinect-like 3D skeleton ``joints3d (T, J, 3)`` metres with per-joint ``confidence (T, J)``. Episodes
 of the Kinect sets (kard, cad60, service, gestures) carry both already; a clean recording (motion capture:
-dance, dlsam, aistpp) is passed through :class:`bench.datasets.synthetic.kinect.KinectModel`, seeded by the
+dance, dlsam, aistpp) is passed through :class:`bench.sensors.kinect.KinectModel`, seeded by the
 run's seed and the episode id; so is a sensor skeleton that comes without any truth (the real CAD-60 and KARD
 files), which then serves as the reference. Target: the true angles ``angles (T, 4)`` degrees, in the order
 left hip, right hip, left knee, right knee (the episode's own ``angles`` where it has them, else
-:func:`bench.metrics.angles.joint_angles` on the clean joints). ``meta["joint_angles_sensor"]`` says which.
+:func:`bench.geometry.angles.joint_angles` on the clean joints). ``meta["joint_angles_sensor"]`` says which.
 
 A prediction gives ``angles (T, 4)`` degrees and a per-frame, per-angle confidence ``(T, 4)`` in [0, 1]
 (``Prediction.angle_confidence``). An angle counts as *detected* in a frame when its
@@ -20,25 +20,21 @@ record's extras hold Fig. 5: RMSE and detection rate against ``ε`` on a grid, p
 
 from __future__ import annotations
 
-import hashlib
-import json
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from bench.datasets.synthetic.kinect import KinectModel
-from bench.errors import ConfigError, MethodError, MetricError
-from bench.metrics.angles import (
-    hip_knee_specs,
-    joint_angles,
-    threshold_curves,
-    wrap_degrees,
-)
+from bench.sensors.kinect import KinectModel
+from bench.core.errors import ConfigError, MethodError, MetricError
+from bench.core.hashing import stable_hash
+from bench.geometry.angles import hip_knee_specs, joint_angles, wrap_degrees
+from bench.metrics.angles import threshold_curves
 from bench.metrics.bootstrap import bootstrap_ci
 from bench.tasks import TASKS
-from bench.types import Episode, MetricSpec, MetricValue, Prediction
+from bench.tasks.base import TaskBase
+from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = ["ANGLE_NAMES", "JOINT_ANGLES_METRICS", "JointAnglesProtocol", "JointAnglesTask"]
 
@@ -47,7 +43,6 @@ ANGLE_NAMES = ("left_hip", "right_hip", "left_knee", "right_knee")
 # The metrics this task reports, primary first, as declared in bench.tasks.TASKS.
 JOINT_ANGLES_METRICS: tuple[MetricSpec, ...] = tuple(TASKS["joint-angles"].metrics)
 
-_TRUTH_KEYS = ("joints3d_true", "sim_joints3d")   # clean joints a method must not read
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,7 +69,7 @@ def _json_list(a: np.ndarray) -> list:
     return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, dtype=float).ravel()]
 
 
-class JointAnglesTask:
+class JointAnglesTask(TaskBase):
     """Kinect-style inputs (simulated where the data is clean), true hip/knee angles as targets."""
 
     spec = TASKS["joint-angles"]
@@ -83,15 +78,13 @@ class JointAnglesTask:
         self.protocol = protocol or JointAnglesProtocol()
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "joint-angles", "v": 1, "metrics": [m.name for m in JOINT_ANGLES_METRICS],
-                           **asdict(self.protocol)}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "joint-angles", "v": 1, "metrics": [m.name for m in JOINT_ANGLES_METRICS],
+                            **asdict(self.protocol)})
 
     def inputs_hash(self) -> str:
         p = self.protocol
-        blob = json.dumps({"task": "joint-angles", "v": 1, "kinect": asdict(p.kinect), "distance": p.sensor_distance,
-                           "height": p.sensor_height}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "joint-angles", "v": 1, "kinect": asdict(p.kinect), "distance": p.sensor_distance,
+                            "height": p.sensor_height}, default=None)
 
     # -- inputs ---------------------------------------------------------------------------------------------
 
@@ -100,9 +93,8 @@ class JointAnglesTask:
         ``sensor_height`` (Y up), on the side of the episode's camera where it has one (else on +Z)."""
         c = np.nanmean(clean.reshape(-1, 3), axis=0)
         side = np.array([0.0, 0.0, 1.0])
-        cam = ep.meta.get("camera") if isinstance(ep.meta, Mapping) else None
-        if isinstance(cam, Mapping) and "eye" in cam:
-            d = np.asarray(cam["eye"], dtype=float) - c
+        if ep.camera is not None:
+            d = np.asarray(ep.camera.position, dtype=float) - c
             d[1] = 0.0
             if np.linalg.norm(d) > 1e-6:
                 side = d / np.linalg.norm(d)
@@ -123,7 +115,7 @@ class JointAnglesTask:
             except MetricError as exc:
                 raise ConfigError(f"episode {ep.id!r}: {exc}") from None
             meta = dict(ep.meta) if isinstance(ep.meta, Mapping) else {}
-            truth = meta.get("joints3d_true")
+            truth = ep.joints3d_true
             if ep.confidence is not None and (truth is not None or ep.angles is not None):
                 noisy, conf, clean = ep.joints3d, ep.confidence, truth           # a sensor recorded with its truth
                 sensor = "recorded"
@@ -141,11 +133,10 @@ class JointAnglesTask:
             if target.shape != (ep.num_frames, len(ANGLE_NAMES)):
                 raise ConfigError(f"episode {ep.id!r}: expected true angles of shape ({ep.num_frames}, 4) (left hip, "
                                   f"right hip, left knee, right knee), got {target.shape}")
-            for k in _TRUTH_KEYS:
-                meta.pop(k, None)
+            meta.pop("sim_joints3d", None)                                      # the simulator's clean joints
             meta["joint_angles_sensor"] = sensor
             out.append(replace(ep, joints3d=np.asarray(noisy, dtype=float), confidence=np.asarray(conf, dtype=float),
-                               angles=target, meta=meta))
+                               angles=target, meta=meta, joints3d_true=None))
         return out
 
     # -- scoring --------------------------------------------------------------------------------------------

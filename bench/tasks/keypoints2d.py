@@ -8,7 +8,7 @@ detector (56.4 human AP) while its training logs use ground-truth boxes, which r
 #154, #993; reference/metrics.md b.1 item 7). Numbers here are therefore GT-box numbers: an upper bound on
 what the same model scores behind a detector. A slot without a box (NaN) is a person the method cannot see.
 
-Scoring, per dataset layout (only frames ``meta["labelled"]`` marks, where the adapter has that flag):
+Scoring, per dataset layout (only frames ``Episode.labelled`` marks, where the adapter has that flag):
 
 - **COCO OKS** (layouts with OKS sigmas: coco17, posetrack17): the ten pycocotools numbers through
   :func:`bench.metrics.coco.evaluate_keypoints` (maxDets 20). Every annotated slot is a GT person (COCO's
@@ -49,12 +49,13 @@ and the bootstrap drawn within the subset. Episodes without the label are in no 
 
 All values carry seeded bootstrap 95% CIs over episodes (images for still-image sets, videos for clips), the
 drops paired (the same resampled episodes clean and perturbed). A missing prediction is a miss, not an error.
+
+Kept as one module: one protocol whose preparation (perturbed copies), per-layout scoring rules (COCO, MPII,
+PoseTrack) and subsets are read together.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import zlib
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -62,7 +63,8 @@ from typing import Any
 
 import numpy as np
 
-from bench.errors import ConfigError, MethodError
+from bench.core.errors import ConfigError, MethodError
+from bench.core.hashing import stable_hash
 from bench.metrics.coco import (
     CocoKeypointDetections,
     CocoKeypointGT,
@@ -76,8 +78,9 @@ from bench.metrics.pck import (
     pckh,
 )
 from bench.tasks import TASKS
+from bench.tasks.base import ComplexitySection, TaskBase
 from bench.tasks.perturbations import PERTURBATIONS, MotionBlur, Occlusion, PerturbedFrames
-from bench.types import Episode, MetricSpec, MetricValue, Prediction
+from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = [
     "GROUP_METRICS",
@@ -178,7 +181,7 @@ def _tempo_groups(clean: Sequence[Episode]) -> dict[str, np.ndarray]:
 
 def _scored_frames(ep: Episode) -> np.ndarray:
     t_n = ep.num_frames
-    lab = ep.meta.get("labelled") if hasattr(ep.meta, "get") else None
+    lab = ep.labelled
     if lab is not None and np.asarray(lab).shape == (t_n,):
         return np.flatnonzero(np.asarray(lab, dtype=bool))
     return np.arange(t_n)
@@ -194,7 +197,7 @@ def _gt_unit(ep: Episode) -> _Unit:
     crowd = _per_slot(ep.meta, "iscrowd", t_n, p_n)
     numkp = _per_slot(ep.meta, "num_keypoints", t_n, p_n)
     heads = None                                                                # (T, P, 4) xywh px
-    hb = ep.meta.get("head_boxes") if hasattr(ep.meta, "get") else None
+    hb = ep.head_boxes
     if hb is not None and np.asarray(hb).shape == (t_n, p_n, 4):
         heads = np.asarray(hb, dtype=np.float64)
     names = ep.skeleton.joints
@@ -301,7 +304,10 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-class Keypoints2DTask:
+class Keypoints2DTask(TaskBase):
+    # paper 000 Table 1 compares parameters and FLOPs with HRNet-W32's
+    complexity = ComplexitySection(reference="hrnet-w32",
+                                   paper_names={"mc-hrnet-am": "MC-HRNet-AM", "hrnet-w32": "HRNet-W32"})
     """Top-down 2D keypoints with GT boxes: COCO OKS, PCKh@0.5, keypoint accuracy/recall/F, robustness drops."""
 
     spec = TASKS["keypoints2d"]
@@ -312,15 +318,13 @@ class Keypoints2DTask:
     def protocol_hash(self) -> str:
         # v2: per-tempo values of GROUP_METRICS (``oks_ap[slow]``, ...) where the episodes have several tempos
         # v3: the head-size substitute calibrated to the official MPII head size (0.75 x the segment)
-        blob = json.dumps({"task": "keypoints2d", "v": 3, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
-                           **asdict(self.protocol)}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "keypoints2d", "v": 3, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
+                            **asdict(self.protocol)})
 
     def inputs_hash(self) -> str:
         p = self.protocol
-        blob = json.dumps({"task": "keypoints2d", "v": 1, "boxes": p.person_boxes, "perturbations": p.perturbations,
-                           "blur": asdict(p.blur), "occlusion": asdict(p.occlusion)}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "keypoints2d", "v": 1, "boxes": p.person_boxes, "perturbations": p.perturbations,
+                            "blur": asdict(p.blur), "occlusion": asdict(p.occlusion)})
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
         """Each episode as it is, followed by one perturbed copy per protocol perturbation (episodes with no
@@ -338,8 +342,8 @@ class Keypoints2DTask:
                                   "Keypoints2DProtocol(perturbations=()) to score without robustness copies")
             for kind in self.protocol.perturbations:
                 frames = PerturbedFrames(ep.frames, kind, ep, seed, self.protocol.blur, self.protocol.occlusion)
-                out.append(replace(ep, id=f"{ep.id}@{kind}", frames=frames,
-                                   labels={**ep.labels, "perturbation": kind, "source_episode": ep.id}))
+                out.append(replace(ep, id=f"{ep.id}@{kind}", frames=frames, source_id=ep.id,
+                                   condition={"perturbation": kind}))
         return out
 
     # ----------------------------------------------------------------------------------------------- scoring
@@ -348,7 +352,7 @@ class Keypoints2DTask:
         """(source ids, their clean episodes, {condition: [unit per source id]}) of the episodes with scored
         frames."""
         by_id = {p.episode_id: p for p in predictions}
-        clean = [ep for ep in episodes if "perturbation" not in ep.labels and len(_scored_frames(ep))]
+        clean = [ep for ep in episodes if "perturbation" not in ep.condition and len(_scored_frames(ep))]
         if not clean:
             raise MethodError("no keypoints2d episodes with scored (labelled) frames to score")
         layouts = {ep.skeleton.name for ep in clean}
@@ -359,9 +363,9 @@ class Keypoints2DTask:
         conds: dict[str, list[_Unit]] = {"none": [_with_predictions(gt[ep.id], ep, by_id.get(ep.id)) for ep in clean]}
         pert: dict[str, dict[str, Episode]] = {}
         for ep in episodes:
-            kind = ep.labels.get("perturbation")
+            kind = ep.condition.get("perturbation")
             if kind is not None:
-                pert.setdefault(kind, {})[ep.labels.get("source_episode", "")] = ep
+                pert.setdefault(kind, {})[ep.source_id] = ep
         for kind in self.protocol.perturbations:
             eps = pert.get(kind, {})
             if all(i in eps for i in ids):  # a partial set (e.g. --limit before prepare) has no paired drop

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.datasets.frames import iter_frames
-from bench.errors import ConfigError
-from bench.types import Episode
+from bench.core.errors import ConfigError
+from bench.core.types import Episode
 
 __all__ = ["PERTURBATIONS", "MotionBlur", "Occlusion", "PerturbedFrames", "motion_blur_kernel", "perturb_frame"]
 

@@ -7,7 +7,7 @@ Scored (see :data:`TRACKING_METRICS`, primary first):
 
 * ``mota_joint`` — PoseTrack per-joint MOTA at PCKh 0.5 (:func:`bench.metrics.tracking.pose_tracking_mota`,
   poseval semantics: counts summed over videos per joint, MOTA per joint, mean over joints). Head size:
-  0.6 x head-box diagonal where the dataset has head boxes (PoseTrack ``meta["head_boxes"]``); otherwise the
+  0.6 x head-box diagonal where the dataset has head boxes (PoseTrack, ``Episode.head_boxes``); otherwise the
   declared substitute :func:`substitute_head_sizes` (COCO-17 sets such as dance have no head boxes).
 * ``mota``, ``idf1`` — CLEAR MOTA and IDF1 on persons (TrackEval), boxes = the extent of each person's
   annotated (GT) / predicted joints, IoU similarity, threshold 0.5.
@@ -22,29 +22,30 @@ Scored (see :data:`TRACKING_METRICS`, primary first):
   frames the paired track does not cover count as misfits. ``curve_dtw``: DTW distance per warping step
   divided by the amplitude (%).
 
-Every metric has a seeded percentile-bootstrap 95 % CI over videos. Frames scored: ``meta["labelled"]``
+Every metric has a seeded percentile-bootstrap 95 % CI over videos. Frames scored: ``Episode.labelled``
 where the dataset marks labelled frames, and only frames with at least one annotated person (as poseval).
 Causality is not required: the task is offline tracking.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import asdict, dataclass
 from typing import Sequence
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from bench.errors import ConfigError, MethodError
+from bench.core.errors import ConfigError, MethodError
+from bench.core.hashing import bytes_hash, stable_hash
 from bench.metrics.bootstrap import bootstrap_ci, bootstrap_mean_ci
 from bench.metrics.curves import action_tracking_accuracy, dtw_path, pose_curve_deviation
 from bench.metrics.hota import combine_hota, hota
-from bench.metrics.tracking import (PoseFrame, TrackFrame, box_iou_xywh, clear_mot, combine_clear,
+from bench.geometry.boxes import box_iou_xywh
+from bench.metrics.tracking import (PoseFrame, TrackFrame, clear_mot, combine_clear,
                                     combine_identity, head_size_xywh, identity_scores, pose_tracking_mota)
 from bench.tasks import TASKS
-from bench.types import Episode, MetricSpec, MetricValue, Prediction
+from bench.tasks.base import TaskBase
+from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = ["TRACKING_METRICS", "PAPER_MOVES", "TrackingProtocol", "TrackingTask", "keypoint_boxes",
            "substitute_head_sizes"]
@@ -93,7 +94,7 @@ def _head_sizes(ep: Episode, factor: float) -> np.ndarray:
     j2d, ids = ep.joints2d, ep.track_ids
     names = ep.skeleton.joints
     out = np.full(ids.shape, np.nan)
-    heads = ep.meta.get("head_boxes")
+    heads = ep.head_boxes
     if heads is not None:
         hb = np.asarray(heads, float)
         ok = np.isfinite(hb).all(-1)
@@ -137,7 +138,7 @@ class _Video:
     dtw: tuple                 # (sum of relative DTW over paired tracks, number of tracks)
 
 
-class TrackingTask:
+class TrackingTask(TaskBase):
     """Scores offline multi-person pose tracking (paper 000's tracking and synchronisation experiments)."""
 
     spec = TASKS["tracking"]
@@ -151,12 +152,11 @@ class TrackingTask:
                               f"curve_tol >= 0, got {asdict(p)}")
 
     def protocol_hash(self) -> str:
-        blob = json.dumps({"task": "tracking", "v": 1, **asdict(self.protocol),
-                           "metrics": [m.name for m in TRACKING_METRICS]}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:12]
+        return stable_hash({"task": "tracking", "v": 1, **asdict(self.protocol),
+                            "metrics": [m.name for m in TRACKING_METRICS]}, default=None)
 
     def inputs_hash(self) -> str:
-        return hashlib.sha256(b"tracking-inputs-v1: episodes as loaded").hexdigest()[:12]
+        return bytes_hash(b"tracking-inputs-v1: episodes as loaded")
 
     def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
         """Episodes as they are; each needs ``joints2d`` and ``track_ids`` (the targets)."""
@@ -171,7 +171,7 @@ class TrackingTask:
     def _frames(ep: Episode) -> np.ndarray:
         """``(T,)`` bool, frames scored: labelled (where marked) with at least one annotated person."""
         ok = ((ep.track_ids >= 0) & _visible(ep.joints2d).any(-1)).any(-1)
-        lab = ep.meta.get("labelled")
+        lab = ep.labelled
         return ok & np.asarray(lab, bool) if lab is not None else ok
 
     def _check(self, ep: Episode, pred: Prediction | None) -> tuple[np.ndarray, np.ndarray]:
@@ -295,7 +295,7 @@ class TrackingTask:
             m = m[np.isfinite(m)]
             return float(m.mean()) if m.size else 0.0
 
-        heads = "head boxes" if any(ep.meta.get("head_boxes") is not None for ep in episodes) else \
+        heads = "head boxes" if any(ep.head_boxes is not None for ep in episodes) else \
             f"substitute head size {self.protocol.head_factor} x median torso length (no head boxes)"
         if obj.sum() > 0:  # poseval skips each video's last frame: one-frame videos leave nothing to score
             add("mota_joint", mota_joint(np.arange(n)), bootstrap_ci(n, mota_joint, seed=seed, resamples=R), n,

@@ -6,7 +6,7 @@ import pytest
 
 from bench.datasets.aistpp import AISTPP, parse_sequence_name
 from bench.datasets.base import resample_episode, safe_pickle_load
-from bench.errors import DatasetError
+from bench.core.errors import DatasetError
 from tests.conftest import SAMPLES
 
 

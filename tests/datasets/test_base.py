@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from bench.datasets.base import leave_one_subject_out, random_fraction_split
-from bench.errors import ConfigError
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.core.errors import ConfigError
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 
 def _eps(n_subjects=3, per=8):

@@ -3,9 +3,9 @@ import pytest
 
 from bench.datasets.cad60 import (ACTIVITIES, LABELS, CAD60Dataset, read_activity_labels, read_skeleton,
                                   write)
-from bench.errors import ConfigError, DatasetError
-from bench.skeletons import CAD60
-from bench.types import Episode
+from bench.core.errors import ConfigError, DatasetError
+from bench.geometry.skeletons import CAD60
+from bench.core.types import Episode
 from tests.conftest import SAMPLES
 
 

@@ -7,7 +7,7 @@ import pytest
 from bench.datasets import coco
 from bench.datasets.coco import COCOKeypoints
 from bench.datasets.frames import ImageFrames
-from bench.errors import DatasetError
+from bench.core.errors import DatasetError
 from bench.io.coco_json import load_coco_keypoints_gt
 from tests.conftest import SAMPLES
 

@@ -5,8 +5,8 @@ import importlib
 import pytest
 
 from bench.datasets.base import Dataset
-from bench.errors import DatasetError
-from bench.registries import datasets
+from bench.core.errors import DatasetError
+from bench.datasets.registry import datasets
 from tests.conftest import REPO, SAMPLES
 
 NAMES = sorted(datasets)

@@ -7,9 +7,9 @@ import pytest
 from bench.datasets import dance
 from bench.datasets.dance import Dance
 from bench.datasets.frames import ImageFrames, VideoFrames, iter_frames
-from bench.errors import ConfigError, DatasetError
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.core.errors import ConfigError, DatasetError
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 H, W = 48, 64
 

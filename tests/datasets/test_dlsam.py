@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bench.datasets.dlsam import DLSAM, UPPER_JOINTS, write
-from bench.errors import DatasetError
-from bench.skeletons import UNITY18
-from bench.types import Episode, Stream
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import UNITY18
+from bench.core.types import Episode, Stream
 
 
 def _seq(rng, t=12, iobt_joints=18, invalid=None):

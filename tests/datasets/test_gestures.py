@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from bench.datasets.gestures import GESTURES, Gestures, write
-from bench.errors import DatasetError
-from bench.skeletons import COCO17
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import COCO17
+from bench.core.types import Episode
 
 HEADER = "subject,video,gesture,start_frame,end_frame\n"
 

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from bench.datasets.kard import ACTIVITIES, KARD, parse_take_name, read_joint_file, write
-from bench.errors import DatasetError
-from bench.skeletons import KARD15
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import KARD15
+from bench.core.types import Episode
 
 
 def _frames_text(frames: int = 3, seed: int = 0, screen: bool = False, sep: str = " ") -> str:

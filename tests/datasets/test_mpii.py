@@ -7,9 +7,9 @@ import pytest
 
 from bench.datasets import mpii
 from bench.datasets.mpii import MPII, HEAD_SIZE_SOURCE
-from bench.errors import DatasetError
+from bench.core.errors import DatasetError
 from bench.metrics.pck import head_size_from_segment
-from bench.skeletons import MPII16
+from bench.geometry.skeletons import MPII16
 from tests.conftest import SAMPLES
 
 
@@ -32,7 +32,7 @@ def test_sample_has_5_persons_one_per_image(sample):
     side = 200 * 4.718488
     np.testing.assert_allclose(ep.boxes[0, 0], [965 - side / 2, 339 - side / 2, side, side])
     # the official head boxes from mpii_gt_val.mat beside the annotations (persons 0-4 of it are these persons)
-    assert ep.meta["head_boxes"].shape == (1, 1, 4) and "official head boxes" in ep.meta["head_size_source"]
+    assert ep.head_boxes.shape == (1, 1, 4) and "official head boxes" in ep.meta["head_size_source"]
     assert len(sample.split("val")[1]) == 5
 
 
@@ -42,7 +42,7 @@ def test_unannotated_joints_and_head_size_substitute(sample):
     assert j[[0, 5]].tolist() == [[0, 0, 0], [0, 0, 0]]           # joints_vis 0, stored as [-1, -1]
     size = head_size_from_segment(j[None, :, :2], j[None, :, 2] > 0)
     assert np.isfinite(size).all() and 70 < size[0] < 90            # 0.75 x head_top - upper_neck (about 104 px)
-    x, y, w, h = ep.meta["head_boxes"][0, 0]
+    x, y, w, h = ep.head_boxes[0, 0]
     assert 0.6 * math.hypot(w, h) == pytest.approx(size[0], rel=1e-4)   # the official size, which it stands in for
 
 
@@ -51,13 +51,13 @@ def test_without_the_ground_truth_mat_the_substitute_is_named(tmp_path):
     shutil.copytree(SAMPLES / "mpii", root)
     (root / "mpii_gt_val.mat").unlink()
     ep = MPII(root).episodes()[0]
-    assert ep.meta["head_boxes"] is None and ep.meta["head_size_source"] == HEAD_SIZE_SOURCE
+    assert ep.head_boxes is None and ep.meta["head_size_source"] == HEAD_SIZE_SOURCE
 
 
 def test_a_ground_truth_mat_of_other_persons_is_refused(tmp_path):
     import scipy.io
 
-    from bench.errors import DatasetError
+    from bench.core.errors import DatasetError
 
     root = tmp_path / "mpii"
     shutil.copytree(SAMPLES / "mpii", root)

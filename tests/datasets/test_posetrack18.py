@@ -7,8 +7,8 @@ import pytest
 from bench.datasets import posetrack18
 from bench.datasets.frames import ImageFrames, VideoFrames
 from bench.datasets.posetrack18 import POSETRACK17, PoseTrack18
-from bench.errors import DatasetError
-from bench.skeletons import convert
+from bench.core.errors import DatasetError
+from bench.geometry.skeletons import convert
 from tests.conftest import SAMPLES
 
 CLIP = "000001_mpiinew_test"
@@ -22,20 +22,20 @@ def sample():
 def test_sample_has_3_labelled_frames_and_the_5_frame_clip(sample):
     eps = {e.id: e for e in sample.episodes()}
     assert sorted(eps) == [CLIP, "003418_mpii_test", "009473_mpii_test", "012834_mpii_test"]
-    labelled = [e for e in eps.values() if e.meta["labelled"].any()]
-    assert sum(int(e.meta["labelled"].sum()) for e in labelled) == 3
+    labelled = [e for e in eps.values() if e.labelled.any()]
+    assert sum(int(e.labelled.sum()) for e in labelled) == 3
     assert sum(int((e.track_ids >= 0).sum()) for e in labelled) == 14       # 14 person annotations
     ep = eps["012834_mpii_test"]
     assert ep.skeleton is POSETRACK17 and ep.joints2d.shape == (1, 11, 17, 3)
     assert ep.track_ids.tolist() == [list(range(11))] and ep.meta["nframes"] == 140
-    np.testing.assert_array_equal(ep.meta["head_boxes"][0, 0], [378, 503, 44, 53])
+    np.testing.assert_array_equal(ep.head_boxes[0, 0], [378, 503, 44, 53])
     np.testing.assert_allclose(ep.boxes[0, 0], [322.3, 488.60028996999995, 166.39999999999998, 186.40836786])
     assert ep.joints2d[0, 0, 0].tolist() == [401, 530, 1]
     assert set(np.unique(ep.joints2d[..., 2])) <= {0.0, 1.0}
     assert [r.shape for r in ep.meta["ignore_regions"][0]] == [(152, 2), (18, 2), (28, 2), (57, 2)]
     clip = eps[CLIP]
     assert clip.joints2d.shape == (5, 0, 17, 3) and clip.track_ids.shape == (5, 0)
-    assert not clip.meta["labelled"].any() and clip.num_frames == 5 and clip.fps == 30.0
+    assert not clip.labelled.any() and clip.num_frames == 5 and clip.fps == 30.0
     assert [e.id for e in sample.split("val")[1]] == ["003418_mpii_test", "009473_mpii_test", "012834_mpii_test"]
     assert [e.id for e in sample.split("unlabelled")[1]] == [CLIP]
 
@@ -49,7 +49,7 @@ def test_per_video_and_combined_files_agree():
         b = combined[k]
         np.testing.assert_array_equal(a.joints2d, b.joints2d)
         np.testing.assert_array_equal(a.track_ids, b.track_ids)
-        np.testing.assert_array_equal(a.meta["head_boxes"], b.meta["head_boxes"])
+        np.testing.assert_array_equal(a.head_boxes, b.head_boxes)
 
 
 def test_frames_decode_for_labelled_frames_and_clip(sample):
@@ -121,7 +121,7 @@ def test_write_round_trip(tmp_path, sample):
         np.testing.assert_array_equal(b.joints2d, a.joints2d)
         np.testing.assert_array_equal(b.track_ids, a.track_ids)
         np.testing.assert_array_equal(b.boxes, a.boxes)
-        np.testing.assert_array_equal(b.meta["head_boxes"], a.meta["head_boxes"])
+        np.testing.assert_array_equal(b.head_boxes, a.head_boxes)
         np.testing.assert_array_equal(b.meta["image_ids"], a.meta["image_ids"])   # PoseTrack's id scheme
-        np.testing.assert_array_equal(b.meta["labelled"], a.meta["labelled"])
+        np.testing.assert_array_equal(b.labelled, a.labelled)
         assert b.frames().shape == a.frames().shape

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from bench.datasets.service import ACTIVITIES, KIND, ServiceRobot, read_activity_labels, write
-from bench.errors import DatasetError
-from bench.registries import datasets
-from bench.skeletons import CAD60
-from bench.types import Episode
+from bench.core.errors import DatasetError
+from bench.datasets.registry import datasets
+from bench.geometry.skeletons import CAD60
+from bench.core.types import Episode
 
 
 def _episodes(per_class: int = 1, persons: int = 4, frames: int = 6, seed: int = 0) -> list[Episode]:
@@ -129,7 +129,7 @@ def test_sim_set_has_seven_classes_and_four_persons(sim):
     counts = collections.Counter((e.subject, e.labels["action"]) for e in sim.episodes())
     assert set(counts.values()) == {3} and len(counts) == 28
     ep = sim.episodes()[0]
-    assert ep.meta["joints3d_true"].shape == ep.joints3d.shape and ep.angles.shape == (ep.num_frames, 4)
+    assert ep.joints3d_true.shape == ep.joints3d.shape and ep.angles.shape == (ep.num_frames, 4)
     # dynamic takes leave the view at times: NITE holds the joints there and says so in pos_conf
     going = [e for e in sim.episodes() if e.labels["kind"] == "dynamic"]
     assert np.mean([(e.confidence == 0).mean() for e in going]) > 0.05

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from bench.datasets.synthetic.simulate import simulate_episodes
-from bench.datasets.synthetic.synth import POSITION_DECIMALS, synth, world_to_sensor
-from bench.errors import ConfigError
-from bench.registries import datasets
+from bench.sim.simulate import simulate_episodes
+from bench.sim.synth import POSITION_DECIMALS, synth, world_to_sensor
+from bench.core.errors import ConfigError
+from bench.datasets.registry import datasets
 
 
 def _tree_hash(root):
@@ -31,11 +31,11 @@ def test_kard_round_trip_through_the_real_adapter(tmp_path):
     sim = {e.id: e for e in simulate_episodes("kard", subjects=2, reps=1, seed=3)}
     ep, src = eps["a05_s02_e01"], sim["a05_s02_e01"]
     assert ep.labels["action"] == src.labels["action"] == "High throw"
-    truth = world_to_sensor(src.meta["joints3d_true"], src.meta["camera"])
+    truth = world_to_sensor(src.joints3d_true, src.camera)
     # sidecar: the truth on the simulator's canonical grid (10 µm), exactly as rounded
-    np.testing.assert_array_equal(ep.meta["joints3d_true"], np.round(truth, POSITION_DECIMALS) + 0.0)
+    np.testing.assert_array_equal(ep.joints3d_true, np.round(truth, POSITION_DECIMALS) + 0.0)
     ok = np.isfinite(src.joints3d).all(axis=-1)
-    np.testing.assert_allclose(ep.joints3d[ok], world_to_sensor(src.joints3d, src.meta["camera"])[ok],
+    np.testing.assert_allclose(ep.joints3d[ok], world_to_sensor(src.joints3d, src.camera)[ok],
                                atol=1e-5)                                       # files: the 10 µm grid
     assert ep.angles.shape == (ep.num_frames, 4)
     assert _tree_hash(root) == _tree_hash(synth("kard", tmp_path / "k2", subjects=2, reps=1, seed=3))
@@ -45,7 +45,7 @@ def test_kard_round_trip_through_the_real_adapter(tmp_path):
 def test_formats_round_trip(tmp_path, name, adapter, n):
     classes = {"cad60": ("brushing teeth", "cooking (stirring)"), "dlsam": ("walking", "jumping jacks"),
                "aistpp": ("jump", "box step")}[name]
-    from bench.datasets.synthetic.motions import CLASSES
+    from bench.sim.motions import CLASSES
 
     classes = tuple(c for c in classes if c in CLASSES[name if name != "aistpp" else "dance"]) or None
     root = synth(name, tmp_path / name, subjects=2, reps=1, seed=0, classes=classes)
@@ -105,14 +105,14 @@ def test_truth_sidecar_is_in_the_frame_of_the_files(tmp_path, name, classes):
     eps = datasets.get(name)(synth(name, tmp_path / name, subjects=1, reps=1, seed=0, classes=classes)).episodes()
     assert eps
     for ep in eps:
-        gap = np.nanmean(np.linalg.norm(ep.meta["joints3d_true"] - ep.joints3d, axis=-1))
+        gap = np.nanmean(np.linalg.norm(ep.joints3d_true - ep.joints3d, axis=-1))
         assert gap < 0.15, f"{ep.id}: truth {gap:.2f} m away from the written skeleton"
 
 
 def test_two_processes_generating_one_set_on_a_cold_cache_both_get_it(tmp_path):
     """Grid workers asking for the same simulated set at once: one generates, the other waits and reads it; a
     killed generator's temporary folder is cleared."""
-    from bench.datasets.synthetic.synth import SIM_DATASETS, synth_version
+    from bench.sim.synth import SIM_DATASETS, synth_version
 
     base = tmp_path / "cache" / "synth"
     base.mkdir(parents=True)
@@ -121,7 +121,7 @@ def test_two_processes_generating_one_set_on_a_cold_cache_both_get_it(tmp_path):
                                      sort_keys=True).encode()).hexdigest()
     stale = base / f".dlsam-sim-{key[:10]}.killed"
     (stale / "partial").mkdir(parents=True)
-    code = "from bench.datasets.synthetic.synth import cached_synth; print(cached_synth('dlsam-sim'))"
+    code = "from bench.sim.synth import cached_synth; print(cached_synth('dlsam-sim'))"
     env = {**os.environ, "BENCH_CACHE": str(tmp_path / "cache")}
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True) for _ in range(2)]

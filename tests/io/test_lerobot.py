@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.errors import ConfigError
-from bench.skeletons import COCO17, UNITY18
-from bench.types import Episode, Prediction
+from bench.core.errors import ConfigError
+from bench.geometry.skeletons import COCO17, UNITY18
+from bench.core.types import Episode, Prediction
 
 
 @pytest.fixture(scope="module")

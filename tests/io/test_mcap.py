@@ -8,12 +8,13 @@ from mcap.well_known import SchemaEncoding  # noqa: E402
 from mcap_ros2.writer import Writer  # noqa: E402
 
 from bench.datasets.mcap_skeleton import MCAPSkeleton, write  # noqa: E402
-from bench.errors import DatasetError, StoreError  # noqa: E402
-from bench.io.mcap_io import (SKELETON_MSGDEF, SKELETON_TYPE, export_run_mcap, read_mcap,  # noqa: E402
+from bench.core.errors import DatasetError, StoreError  # noqa: E402
+from bench.report.export import export_run_mcap  # noqa: E402
+from bench.io.mcap_io import (SKELETON_MSGDEF, SKELETON_TYPE, read_mcap,  # noqa: E402
                               topic_prefixes, write_episodes_mcap)
-from bench.results import SCHEMA_VERSION, Store  # noqa: E402
-from bench.skeletons import COCO17, UNITY18  # noqa: E402
-from bench.types import Episode, Prediction, RunRecord, Stream  # noqa: E402
+from bench.run.store import SCHEMA_VERSION, Store  # noqa: E402
+from bench.geometry.skeletons import COCO17, UNITY18  # noqa: E402
+from bench.core.types import Episode, Prediction, RunRecord, Stream  # noqa: E402
 
 
 def _fusion_episode(rng, eid="walk_01@400ms", t=8):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.alignment import (
     align_offset,
     feature_variation,

@@ -5,12 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
-from bench.metrics.angles import (ANGLE_DETECTION_RATE, ANGLE_RMSE, AngleSpec, angle_confidence, angle_rmse,
-                                  detection_rate, hip_knee_specs, joint_angles, mean_angle_rmse,
-                                  mean_angle_rmse_at, mean_detection_rate, rmse_at_threshold, threshold_curves,
-                                  wrap_degrees)
-from bench.skeletons import CAD60, COCO17, MPII16
+from bench.core.errors import MetricError
+from bench.geometry.angles import AngleSpec, angle_confidence, hip_knee_specs, joint_angles, wrap_degrees
+from bench.metrics.angles import ANGLE_DETECTION_RATE, ANGLE_RMSE, angle_rmse, detection_rate, mean_angle_rmse, mean_angle_rmse_at, mean_detection_rate, rmse_at_threshold, threshold_curves
+from bench.geometry.skeletons import CAD60, COCO17, MPII16
 
 SPEC = [AngleSpec("x", 0, 1, 2)]
 
@@ -143,5 +141,5 @@ def test_bad_inputs():
     with pytest.raises(MetricError, match=r"\(T, J\)"):
         angle_confidence(np.zeros((3, 4, 1)), SPEC)
     with pytest.raises(MetricError, match="no hip/knee joint names"):
-        from bench.types import Skeleton
+        from bench.core.types import Skeleton
         hip_knee_specs(Skeleton("toy", ("a", "b")))

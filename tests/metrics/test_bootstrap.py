@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.bootstrap import bootstrap_ci, bootstrap_mean_ci
 
 VALUES = np.array([1.0, 2.0, 3.0, 4.0, 10.0, 6.0, 5.0, 2.5])

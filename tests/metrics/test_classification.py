@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.classification import (ACCURACY, MACRO_F1, MEAN_CLASS_ACCURACY, TOP5_ACCURACY, accuracy,
                                           confusion_matrix, macro_f1, mean_class_accuracy, per_subject_accuracy,
                                           top_k_accuracy, top5_accuracy)

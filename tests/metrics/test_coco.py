@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.errors import DatasetError, MetricError
+from bench.core.errors import DatasetError, MetricError
 from bench.io.coco_json import (load_coco_keypoint_results, load_coco_keypoints_gt, parse_coco_keypoint_results,
                                 parse_coco_keypoints_gt)
 from bench.metrics.coco import (COCO_KEYPOINT_METRICS, COCO_SIGMAS, CocoKeypointDetections, compute_oks,
                                 evaluate_keypoints)
-from bench.score import SCORERS, format_text
+from bench.report.score import SCORERS, format_text
 
 pycocotools = pytest.importorskip("pycocotools")
 from pycocotools.coco import COCO  # noqa: E402
@@ -289,11 +289,11 @@ def test_scorer_and_summary_text(tmp_path: Path, sample: dict) -> None:
 def test_score_module_entry(tmp_path: Path, sample: dict) -> None:
     res_path = tmp_path / "res.json"
     res_path.write_text(json.dumps(_gt_as_results(sample, np.random.default_rng(1), noise=3.0)))
-    out = subprocess.run([sys.executable, "-m", "bench.score", "coco-keypoints", str(SAMPLE), str(res_path), "--json"],
+    out = subprocess.run([sys.executable, "-m", "bench.report.score", "coco-keypoints", str(SAMPLE), str(res_path), "--json"],
                          capture_output=True, text=True, cwd=ROOT, check=True)
     assert set(json.loads(out.stdout)) == {"AP", "AP50", "AP75", "APm", "APl", "AR", "AR50", "AR75", "ARm", "ARl"}
     missing = str(tmp_path / "no.json")
-    bad = subprocess.run([sys.executable, "-m", "bench.score", "coco-keypoints", str(SAMPLE), missing],
+    bad = subprocess.run([sys.executable, "-m", "bench.report.score", "coco-keypoints", str(SAMPLE), missing],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "no.json" in bad.stderr
 

@@ -8,7 +8,7 @@ import sys
 import pytest
 import torch
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.complexity import complexity, count_flops, count_params
 
 

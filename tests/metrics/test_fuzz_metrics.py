@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics import angles, classification, pck, pose3d
 
 _values = st.one_of(st.floats(-1e3, 1e3), st.just(np.nan), st.just(np.inf), st.just(-np.inf))

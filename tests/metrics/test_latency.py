@@ -2,7 +2,7 @@ import time
 
 import pytest
 
-from bench.errors import ConfigError
+from bench.core.errors import ConfigError
 from bench.metrics.latency import measure_latency
 
 

@@ -12,7 +12,7 @@ scipy_io = pytest.importorskip("scipy.io")
 
 from bench.cli import main  # noqa: E402
 from bench.io.mpii_mat import read_mpii_gt  # noqa: E402
-from bench.score import score_mpii  # noqa: E402
+from bench.report.score import score_mpii  # noqa: E402
 from tests.conftest import SAMPLES  # noqa: E402
 
 GT = SAMPLES / "mpii" / "mpii_gt_val.mat"

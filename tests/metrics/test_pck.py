@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.pck import (PCK, PCKH, bbox_size, head_size_from_boxes, head_size_from_segment, pck, pck_mean,
                                pckh, pckh_mean, torso_size)
 

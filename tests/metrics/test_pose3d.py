@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.pose3d import (MPJPE, MPJVE, N_MPJPE, PA_MPJPE, mpjpe, mpjve, n_mpjpe, pa_mpjpe,
                                   per_category_means, per_joint_errors, procrustes_align, scale_align,
                                   similarity_transform)

@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.errors import MetricError
+from bench.core.errors import MetricError
 from bench.metrics.curves import (
     action_tracking_accuracy, dtw_distance, dtw_path, normalised_dtw, pose_curve_deviation, pose_curve_fit_rate,
 )
+from bench.geometry.boxes import box_iou_xywh
 from bench.metrics.tracking import (
-    PoseFrame, TrackFrame, box_iou_xywh, clear_mot, combine_clear, combine_identity, head_size_xywh,
+    PoseFrame, TrackFrame, clear_mot, combine_clear, combine_identity, head_size_xywh,
     identity_scores, pose_tracking_mota,
 )
 

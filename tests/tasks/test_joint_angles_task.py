@@ -8,15 +8,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.errors import ConfigError, MethodError
-from bench.metrics.angles import hip_knee_specs, joint_angles, threshold_curves
-from bench.skeletons import LAYOUTS
+from bench.core.errors import ConfigError, MethodError
+from bench.geometry.angles import hip_knee_specs, joint_angles
+from bench.metrics.angles import threshold_curves
+from bench.geometry.skeletons import LAYOUTS
 from bench.tasks.joint_angles import (
     JOINT_ANGLES_METRICS,
     JointAnglesProtocol,
     JointAnglesTask,
 )
-from bench.types import Episode, Prediction
+from bench.core.types import Episode, Prediction
 
 
 def _ep(eid: str, subject: str, angles: np.ndarray) -> Episode:
@@ -89,18 +90,18 @@ def test_misses_and_shape_errors():
 
 
 def test_prepare_keeps_kinect_inputs_and_hides_the_truth():
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.sim.simulate import simulate_episodes
 
     eps = simulate_episodes("gestures", subjects=1, reps=1, seed=0, classes=("Help",))
     (prep,) = JointAnglesTask().prepare(eps, seed=0)
     np.testing.assert_array_equal(prep.joints3d, eps[0].joints3d)
     np.testing.assert_array_equal(prep.angles, eps[0].angles)
-    assert "joints3d_true" not in prep.meta and "sim_joints3d" not in prep.meta
+    assert prep.joints3d_true is None and "sim_joints3d" not in prep.meta
     assert prep.meta["joint_angles_sensor"] == "recorded"
 
 
 def test_prepare_simulates_a_kinect_for_clean_recordings():
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.sim.simulate import simulate_episodes
 
     eps = simulate_episodes("gestures", subjects=1, reps=1, seed=0, classes=("Help",), kinect=False)
     clean = replace(eps[0], angles=None)
@@ -118,7 +119,7 @@ def test_prepare_simulates_a_kinect_for_clean_recordings():
     with pytest.raises(ConfigError, match="epsilon in"):
         JointAnglesProtocol(epsilon=1.5)
     recorded = simulate_episodes("gestures", subjects=1, reps=1, seed=0, classes=("Help",))[0]
-    no_truth = replace(recorded, angles=None, meta={})          # a real Kinect file: nothing to score against
+    no_truth = replace(recorded, angles=None, meta={}, joints3d_true=None)   # a real Kinect file: no truth
     (d,) = task.prepare([no_truth], seed=0)
     assert d.meta["joint_angles_sensor"].startswith("simulated KinectModel on the recorded skeleton")
     np.testing.assert_allclose(d.angles, joint_angles(recorded.joints3d, hip_knee_specs(recorded.skeleton)))
@@ -127,8 +128,8 @@ def test_prepare_simulates_a_kinect_for_clean_recordings():
 
 
 def test_detection_rate_falls_as_epsilon_rises():
-    from bench.baselines.joint_angles import AnglesRaw
-    from bench.datasets.synthetic.simulate import simulate_episodes
+    from bench.methods.joint_angles import AnglesRaw
+    from bench.sim.simulate import simulate_episodes
 
     task = JointAnglesTask()
     eps = task.prepare(simulate_episodes("gestures", subjects=3, reps=1, seed=0), seed=0)

@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from bench.errors import ConfigError, MethodError
+from bench.core.errors import ConfigError, MethodError
 from bench.metrics.coco import CocoKeypointDetections, evaluate_keypoints
-from bench.registries import datasets
-from bench.skeletons import COCO17, MPII16
+from bench.datasets.registry import datasets
+from bench.geometry.skeletons import COCO17, MPII16
 from bench.tasks import TASKS
 from bench.tasks.keypoints2d import KEYPOINTS2D_METRICS, Keypoints2DProtocol, Keypoints2DTask
 from bench.tasks.perturbations import MotionBlur, Occlusion, PerturbedFrames, motion_blur_kernel
-from bench.types import Episode, Prediction
+from bench.core.types import Episode, Prediction
 
 FAST = {"bootstrap_resamples": 50, "oks_bootstrap_resamples": 20}
 
@@ -143,7 +143,7 @@ def test_prepare_adds_seeded_perturbed_copies(coco_eps):
     eps = task.prepare(coco_eps[:2], 7)
     assert [e.id for e in eps] == ["785", "785@blur", "785@occlusion", "40083", "40083@blur", "40083@occlusion"]
     blur = eps[1]
-    assert blur.labels["perturbation"] == "blur" and blur.labels["source_episode"] == "785"
+    assert blur.condition["perturbation"] == "blur" and blur.source_id == "785"
     assert isinstance(blur.frames, PerturbedFrames) and len(blur.frames) == 1
     assert blur.joints2d is coco_eps[0].joints2d         # targets unchanged
     clean = coco_eps[0].frames[0]
@@ -191,7 +191,7 @@ def test_drops_are_clean_minus_perturbed(coco_eps):
     eps = task.prepare(coco_eps, 0)
     preds = _gt_predictions(eps)
     for e, p in zip(eps, preds):
-        if e.labels.get("perturbation") == "occlusion":
+        if e.condition.get("perturbation") == "occlusion":
             p.joints2d[..., :2] += 1000.0                # far off: AP 0 on the occluded copies
     m = _by_name(task.score(eps, preds, 0))
     assert m["oks_ap_blur_drop"].value == pytest.approx(0.0)

@@ -11,9 +11,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.registries import datasets
+from bench.datasets.registry import datasets
 from bench.tasks.keypoints2d import GROUP_METRICS, Keypoints2DProtocol, Keypoints2DTask
-from bench.types import Prediction
+from bench.core.types import Prediction
 
 FAST = {"bootstrap_resamples": 50, "oks_bootstrap_resamples": 20, "perturbations": ()}
 

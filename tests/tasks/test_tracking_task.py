@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.errors import ConfigError, MethodError
-from bench.skeletons import LAYOUTS
+from bench.core.errors import ConfigError, MethodError
+from bench.geometry.skeletons import LAYOUTS
 from bench.tasks import TASKS
 from bench.tasks.tracking import (PAPER_MOVES, TRACKING_METRICS, TrackingProtocol, TrackingTask,
                                   substitute_head_sizes)
-from bench.types import Episode, Prediction
+from bench.core.types import Episode, Prediction
 
 J = 17
 
@@ -84,7 +84,7 @@ def test_head_size_substitute_and_head_boxes():
     assert hs[0, 0] == pytest.approx(0.33 * np.linalg.norm(sh - hip))
     # with head boxes the PoseTrack head size is used: a 1 px head makes every 5 px offset a miss
     from dataclasses import replace
-    boxed = replace(ep, meta={**ep.meta, "head_boxes": np.tile([0, 0, 1.0, 1.0], (4, 2, 1))})
+    boxed = replace(ep, head_boxes=np.tile([0, 0, 1.0, 1.0], (4, 2, 1)))
     shifted = ep.joints2d.copy()
     shifted[..., 0] += 5
     v = _values(boxed, Prediction(ep.id, joints2d=shifted, track_ids=np.array([[1, 2]] * 4)))

@@ -1,1 +1,0 @@
-"""Analyses beside the leaderboards: computed on demand, written with provenance, never stored as cells."""

@@ -1,1 +1,0 @@
-"""Methods: one module (or small package) per method, registered by name in bench.registries."""

@@ -1,5 +1,0 @@
-"""skeleton-cnn (paper 003): pre-processing and joint selection (numpy), the 17-layer CNN (torch, lazy)."""
-
-from bench.baselines.skeleton_cnn.method import SkeletonCNN, SkeletonCNNConfig
-
-__all__ = ["SkeletonCNN", "SkeletonCNNConfig"]

@@ -1,0 +1,63 @@
+"""Small helpers shared by the command groups: the console, escaping, paths and number arguments."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bench.core.errors import ConfigError
+
+
+def new_console():
+    from rich.console import Console
+
+    return Console(highlight=False)
+
+
+def escape(text: str) -> str:
+    """Text shown in a rich table verbatim ("[ekf]" is not markup)."""
+    from rich.markup import escape as _escape
+
+    return _escape(text)
+
+
+def rel_path(path: Path) -> str:
+    import os
+
+    rel = os.path.relpath(path)
+    return rel if not rel.startswith("..") else str(path)
+
+
+def numbers(text: str, flag: str, kind: type = float) -> tuple:
+    """``"0.1,0.2"`` -> ``(0.1, 0.2)`` (empty entries skipped); a bad entry is a user error naming ``flag``."""
+    try:
+        return tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        what = "integers" if kind is int else "numbers"
+        raise ConfigError(f"{flag} takes comma-separated {what}, got {text!r}") from None
+
+
+def seed_arg(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def seed_list(text: str, flag: str = "--seeds") -> list[int]:
+    """``"0,1,2"`` -> ``[0, 1, 2]``: non-negative integers, at least one, no repeats."""
+    values = numbers(text, flag, int)
+    if not values:
+        raise ConfigError(f"{flag} takes comma-separated integers >= 0, got {text!r}")
+    if any(v < 0 for v in values) or len(set(values)) != len(values):
+        raise ConfigError(f"{flag} takes distinct integers >= 0, got {text!r}")
+    return list(values)
+
+
+def check_store_path(text: str | None) -> str | None:
+    if text is not None and not text.strip():
+        raise ConfigError("--store expects a folder path, got an empty string")
+    return text

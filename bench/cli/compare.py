@@ -1,0 +1,79 @@
+"""`bench compare` and `latency-check`: results set against other results (records, stores, latency runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bench.cli.common import escape, new_console
+
+
+def _cmd_compare(args) -> int:
+    from rich.table import Table
+
+    from bench.report.compare import check_paths, compare_paths
+
+    if args.check:
+        console = new_console()
+        checks = check_paths(Path(args.a), Path(args.b))
+        colour = {"identical": "green", "within tolerance": "green", "differs": "bold red", "other key": "yellow",
+                  "missing": "yellow"}
+        for c in checks:
+            word = "reproduced" if c.ok else "NOT reproduced"
+            console.print(f"[{colour[c.status]}]{word}[/{colour[c.status]}] {c.cell}: {c.status}, {escape(c.detail)}",
+                          soft_wrap=True)
+        bad = [c for c in checks if not c.ok]
+        console.print(f"{len(checks) - len(bad)} of {len(checks)} cells of {args.b} reproduce {args.a}", soft_wrap=True)
+        return 1 if bad else 0
+    diffs = compare_paths(Path(args.a), Path(args.b))
+    table = Table("cell", "metric", "A", "B", "B - A", "better", "95% CIs", title=f"A = {args.a}   B = {args.b}")
+    for d in diffs:
+        fmt = (lambda v: "–" if v is None else f"{v:.4g}")
+        overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
+        table.add_row(escape(d.cell), escape(f"{d.metric} ({d.unit})"), fmt(d.a), fmt(d.b), fmt(d.delta), d.better,
+                      overlap)
+    new_console().print(table)
+    return 0
+
+
+def _cmd_latency_check(args) -> int:
+    from rich.table import Table
+
+    from bench.report.latency_gate import DEFAULT_LATENCY_BASELINE, check, update
+
+    baseline = Path(args.baseline) if args.baseline else DEFAULT_LATENCY_BASELINE
+    console = new_console()
+    if args.update:
+        n = update(Path(args.bench_json), baseline)
+        console.print(f"latency baseline {baseline} now holds {n} medians for this machine")
+        return 0
+    same_machine, findings = check(Path(args.bench_json), baseline, ratio=args.ratio)
+    table = Table("benchmark", "baseline (ms)", "now (ms)", "ratio", "status", title=f"latency check ({args.ratio:g}x)")
+    for f in findings:
+        table.add_row(escape(f.name.split("::")[-1]), "–" if f.baseline_ms is None else f"{f.baseline_ms:.4g}",
+                      f"{f.current_ms:.4g}", "–" if f.ratio is None else f"{f.ratio:.2f}", f.status)
+    console.print(table)
+    slow = [f for f in findings if f.status == "slower"]
+    if not same_machine:
+        console.print("another kind of machine than the baseline's: reported, not gated")
+        return 0
+    if slow:
+        console.print(f"[bold red]{len(slow)} benchmark(s) more than {args.ratio:g}x slower than the stored run[/bold red]")
+        return 1
+    console.print("[green]latency within the allowed ratio[/green]")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    cmp_ = sub.add_parser("compare", help="per-metric differences of two records or two stores, CI overlap")
+    cmp_.add_argument("a", help="a record JSON or a store folder")
+    cmp_.add_argument("b", help="a record JSON or a store folder")
+    cmp_.add_argument("--check", action="store_true",
+                      help="one line per cell of B: does it reproduce A within tolerance (exit 1 if not)")
+    cmp_.set_defaults(fn=_cmd_compare)
+
+    lc = sub.add_parser("latency-check", help="compare pytest-benchmark medians with the stored latency run")
+    lc.add_argument("bench_json", help="a pytest-benchmark --benchmark-json file")
+    lc.add_argument("--baseline", default=None, help="default leaderboards/latency_baseline.json")
+    lc.add_argument("--ratio", type=float, default=3.0, help="fail beyond this slowdown (default 3)")
+    lc.add_argument("--update", action="store_true", help="store this run as the baseline for this machine")
+    lc.set_defaults(fn=_cmd_latency_check)

@@ -1,0 +1,32 @@
+"""`bench ls`: the registered datasets, methods, metrics and tasks."""
+
+from __future__ import annotations
+
+from bench.cli.common import new_console
+
+
+def _cmd_ls(args) -> int:
+    from rich.table import Table
+
+    if args.what == "tasks":
+        from bench.tasks import TASKS
+
+        table = Table("task", "primary", "metrics", "default split", "status")
+        for t in TASKS.values():
+            table.add_row(t.name, t.primary, ", ".join(m.name for m in t.metrics), t.default_split,
+                          "runnable" if t.runnable else "declared (not runnable yet)")
+    else:
+        from bench.run.plugins import registries
+
+        reg = registries()[args.what]
+        table = Table("name", "description")
+        for e in reg.entries():
+            table.add_row(e.name, e.description)
+    new_console().print(table)
+    return 0
+
+
+def add_parsers(sub) -> None:
+    ls = sub.add_parser("ls", help="list registered datasets, methods, metrics or tasks")
+    ls.add_argument("what", choices=["datasets", "methods", "metrics", "tasks"])
+    ls.set_defaults(fn=_cmd_ls)

@@ -1,0 +1,88 @@
+"""`bench leaderboard` and `regress`: the store's tables and its regression gate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bench.cli.common import escape, new_console
+
+
+def _cmd_leaderboard(args) -> int:
+    from bench.report.leaderboard import build, tables
+    from bench.run.store import Store
+
+    store = Store(args.store)
+    # default: leaderboards/ for the committed store, else a leaderboards/ folder inside the store given
+    out = Path(args.out) if args.out else (store.root.parent if args.store is None else store.root / "leaderboards")
+    console = new_console()
+    if args.print:
+        from rich.console import Console
+        from rich.table import Table
+
+        console = Console(highlight=False, width=max(console.width, 150))  # tables are wide; let them be
+        tabs = tables(store, out)
+        if not tabs:
+            console.print("the store is empty: run `bench suite default` first")
+        for t in tabs:
+            table = Table(*[c for c in t.columns if c != "record"], title=f"{t.task} on {t.dataset}")
+            for row in t.rows:
+                # the terminal shows the CI of the primary metric only; the files keep all of them
+                cells = [c.split(" [")[0] if 3 <= i < len(row) - 5 else c for i, c in enumerate(row)]
+                table.add_row(*(escape(c) for c in cells[:-1]))
+            console.print(table)
+        return 0
+    written = build(store, out)
+    console.print(f"wrote {len(written)} files under {out} from {store.root}")
+    return 0
+
+
+def _cmd_regress(args) -> int:
+    from rich.table import Table
+
+    from bench.report.regress import DEFAULT_BASELINE, compare, update_baseline
+    from bench.run.store import Store
+
+    store = Store(args.store)
+    baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
+    console = new_console()
+    if args.update:
+        n = update_baseline(store, baseline)
+        console.print(f"baseline {baseline} now tracks {n} metrics from {store.root}")
+        return 0
+    findings = compare(store, baseline)
+    failed = [f for f in findings if f.failed]
+    shown = findings if args.verbose else failed
+    if shown:
+        table = Table("cell", "metric", "baseline", "current", "tolerance", "status",
+                      title=f"regression gate: {baseline}")
+        for f in shown:
+            colour = "bold red" if f.failed else {"ok": "green", "improved": "cyan"}.get(f.status, "white")
+            table.add_row(escape(f.cell), escape(f.metric), f"{f.baseline:.6g}",
+                          "–" if f.current is None else f"{f.current:.6g}", f"{f.tolerance:.3g} ({f.direction} is better)",
+                          f"[{colour}]{f.status}[/{colour}]")
+        console.print(table)
+    for note in dict.fromkeys(f.note for f in failed if f.note):
+        console.print(f"[bold red]{escape(note)}[/bold red]", soft_wrap=True)
+    if failed:
+        console.print(f"[bold red]{len(failed)} of {len(findings)} tracked metric(s) regressed, are missing or "
+                      f"unreadable[/bold red]")
+        return 1
+    improved = sum(f.status == "improved" for f in findings)
+    console.print(f"[green]all {len(findings)} tracked metrics within tolerance[/green]"
+                  + (f" ({improved} improved)" if improved else "") + ("" if args.verbose else "; --verbose lists them"))
+    return 0
+
+
+def add_parsers(sub) -> None:
+    lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
+    lb.add_argument("--store", default=None)
+    lb.add_argument("--out", default=None, help="output folder (default: leaderboards/ for the committed store, else STORE/leaderboards)")
+    lb.add_argument("--print", action="store_true", help="print the tables instead of writing files")
+    lb.set_defaults(fn=_cmd_leaderboard)
+
+    rg = sub.add_parser("regress", help="compare the store with the baseline; exit 1 on a regression")
+    rg.add_argument("--store", default=None)
+    rg.add_argument("--baseline", default=None, help="baseline JSON (default leaderboards/baseline.json)")
+    rg.add_argument("--update", action="store_true", help="rewrite the baseline from the store")
+    rg.add_argument("--verbose", action="store_true", help="list every tracked metric, not only the failing ones")
+    rg.set_defaults(fn=_cmd_regress)

@@ -1,0 +1,188 @@
+"""`bench run`, `suite`, `grid` and `rescore`: compute cells and store their records."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bench.cli.common import escape, new_console, rel_path, seed_arg, seed_list
+from bench.core.errors import ConfigError
+
+
+def _metrics_table(record, title: str):
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in ("metric", "value", "95% CI", "n", "unit"):
+        table.add_column(col, no_wrap=True)
+    protocols: list[str] = []
+    for m in record.metrics:
+        if m.protocol not in protocols:
+            protocols.append(m.protocol)
+        ci = f"[{m.ci_low:.4f}, {m.ci_high:.4f}]" if m.ci_low is not None else "–"
+        mark = "*" * (protocols.index(m.protocol) + 1)
+        table.add_row(m.name + mark, f"{m.value:.4f}", ci, str(m.n), m.unit)
+    if record.latency is not None:
+        lat = record.latency
+        table.add_row("latency p50 / p95", f"{lat.p50_ms:.3f} / {lat.p95_ms:.3f}", "–",
+                      str(lat.iterations), "ms")
+    notes = ["*" * (i + 1) + " " + p for i, p in enumerate(protocols)]
+    units = sorted({m.unit_of_analysis for m in record.metrics if m.unit_of_analysis})
+    if units:
+        notes.append(f"n: number of bootstrap units ({', '.join(units)})")
+    if record.latency is not None:
+        notes.append(f"latency: {record.latency.what}, {record.latency.warmup} warm-up calls, "
+                     f"{record.latency.threads} thread(s)")
+    table.caption = "\n".join(notes)
+    table.caption_justify = "left"
+    return table
+
+
+def _run_one(cell, args, console) -> int:
+    from bench.run.runner import run_cell
+
+    result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
+                      limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
+                      progress=console.is_terminal, preset=cell.preset, pretrain=cell.pretrain)
+    k = result.record.key
+    title = f"{k['method']} on {k['dataset']} ({k['task']}, split {k['split']}, seed {k['seed']})"
+    if k.get("pretrain"):
+        title += f", pre-trained on {k['pretrain']['dataset']}"
+    if result.skipped:
+        console.print(f"[dim]skipped {title}: the store already holds this cell ({result.path}); "
+                      f"--force runs it again[/dim]")
+    console.print(_metrics_table(result.record, title))
+    if not result.skipped:
+        console.print(f"record: {rel_path(result.path)}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from bench.run.runner import Cell
+
+    cell = Cell(method=args.method, dataset=args.dataset, task=args.task, split=args.split, seed=args.seed,
+                limit=args.limit, preset=args.preset, pretrain=args.pretrain_on)
+    return _run_one(cell, args, new_console())
+
+
+def _cmd_suite(args) -> int:
+    from bench.run.suites import get_suite
+
+    console = new_console()
+    cells = get_suite(args.name)
+    for i, cell in enumerate(cells, start=1):
+        console.rule(f"[{i}/{len(cells)}] {cell.method} · {cell.dataset}")
+        _run_one(cell, args, console)
+    return 0
+
+
+def _cmd_grid(args) -> int:
+    from rich.table import Table
+
+    from bench.run.grid import expand, run_grid
+
+    if args.suite:
+        from bench.run.suites import get_suite
+
+        cells = list(get_suite(args.suite))
+    else:
+        if not args.methods or not args.datasets:
+            raise ConfigError("bench grid needs --suite NAME, or --methods and --datasets")
+        cells = expand(args.methods.split(","), args.datasets.split(","),
+                       seeds=seed_list(args.seeds), task=args.task, split=args.split,
+                       limit=args.limit)
+    console = new_console()
+    counts = {"ran": 0, "skipped": 0, "failed": 0}
+    from bench.core.progress import progress_bar
+
+    progress = progress_bar(console=console)
+    with progress:
+        bar = progress.add_task("cells", total=len(cells))
+
+        def on_outcome(o) -> None:
+            counts[o.status] += 1
+            progress.advance(bar)
+
+        outcomes = run_grid(cells, store=args.store, executor=args.executor, workers=args.workers,
+                            address=args.address, force=args.force, keep_going=args.keep_going,
+                            data_root=args.data_root, on_outcome=on_outcome)
+    table = Table("method", "dataset", "task", "seed", "status", "record / error", title="grid")
+    for o in outcomes:
+        c = o.cell
+        table.add_row(escape(c.method), escape(c.dataset), escape(c.task or ""), str(c.seed), o.status,
+                      escape(o.record or ((o.error or "").splitlines() or [""])[0]))
+    console.print(table)
+    console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed")
+    return 1 if counts["failed"] else 0
+
+
+def _cmd_rescore(args) -> int:
+    from bench.run.store import Store
+    from bench.run.runner import rescore
+
+    store = Store(args.store)
+    paths = [Path(p) for p in args.records] or [p for p, _ in store.records()]
+    for path in paths:
+        if store.get(path.stem) is None:
+            raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
+    console = new_console()
+    counts = {"unchanged": 0, "rescored": 0, "refused": 0}
+    for path in paths:
+        try:
+            res = rescore(path, store, data_root=args.data_root)
+        except ConfigError as exc:       # this record cannot be re-scored here; say why and go on with the rest
+            counts["refused"] += 1
+            console.print(f"[bold red]refused[/bold red]: {escape(str(exc))}", soft_wrap=True)
+            continue
+        state = "unchanged" if res.skipped else "rescored"
+        counts[state] += 1
+        console.print(f"{state}: {rel_path(res.path)}", soft_wrap=True)
+    console.print(", ".join(f"{n} {state}" for state, n in counts.items()) + f" of {len(paths)} records")
+    return 1 if counts["refused"] else 0
+
+
+def add_parsers(sub) -> None:
+    def store_opts(sp):
+        sp.add_argument("--store", default=None, help="results store folder (default leaderboards/results)")
+        sp.add_argument("--force", action="store_true", help="run cells again even if the store holds them")
+
+    run = sub.add_parser("run", help="run one cell and store its record")
+    run.add_argument("method")
+    run.add_argument("dataset")
+    run.add_argument("--task", default=None, help="task (default: the method's only task)")
+    run.add_argument("--split", default=None, help="split protocol (default: the task's)")
+    run.add_argument("--seed", type=seed_arg, default=0)
+    run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
+    run.add_argument("--preset", default=None, help="a config preset of the method, e.g. full (the paper's sizes)")
+    run.add_argument("--pretrain-on", default=None, metavar="DATASET[:SPLIT]",
+                     help="learn from this dataset first (every episode, or the training side of SPLIT), retargeted "
+                          "to the tested layout; the tested split's training folds then fine-tune, where it has any")
+    run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
+    store_opts(run)
+    run.set_defaults(fn=_cmd_run)
+
+    suite = sub.add_parser("suite", help="run a declared list of cells")
+    suite.add_argument("name")
+    store_opts(suite)
+    suite.set_defaults(fn=_cmd_suite)
+
+    grid = sub.add_parser("grid", help="run many cells through an executor (local process pool or Ray)")
+    grid.add_argument("--suite", default=None, help="run a declared suite's cells")
+    grid.add_argument("--methods", default=None, help="comma-separated method names")
+    grid.add_argument("--datasets", default=None, help="comma-separated dataset names")
+    grid.add_argument("--seeds", default="0", help="comma-separated seeds (default 0)")
+    grid.add_argument("--task", default=None)
+    grid.add_argument("--split", default=None)
+    grid.add_argument("--limit", type=int, default=None)
+    grid.add_argument("--executor", default="local", choices=["local", "ray"])
+    grid.add_argument("--workers", type=int, default=None, help="parallel cells (default: CPU count)")
+    grid.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
+    grid.add_argument("--keep-going", action="store_true", help="record failed cells under failures/ and go on")
+    grid.add_argument("--data-root", default=None)
+    store_opts(grid)
+    grid.set_defaults(fn=_cmd_grid)
+
+    rs = sub.add_parser("rescore", help="recompute metrics from stored predictions (no inference)")
+    rs.add_argument("records", nargs="*", help="record files (default: every record in the store)")
+    rs.add_argument("--store", default=None)
+    rs.add_argument("--data-root", default=None)
+    rs.set_defaults(fn=_cmd_rescore)

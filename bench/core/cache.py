@@ -1,0 +1,121 @@
+"""The on-disk cache: where it lives, how a fitted model's file is named, and load-or-fit.
+
+Layout under :func:`cache_root` (``$BENCH_CACHE``, else ``~/.cache/hri-bench``)::
+
+    checkpoints/<method>-<config hash>-<training fingerprint>-s<seed>.<pt|npz>   fitted models (fit_path)
+    checkpoints/<stage>-<key>.pt                                                staged fits (cache_path)
+    checkpoints/dense-traj-features/<key>.npz                                  per-video features
+    synth/<set>-<key>/                                                         generated simulated sets
+
+:func:`load_or_fit` is the one load-or-train step: a cached file is read back with the caller's
+``deserialise``; a missing one is fitted and written whole or not at all (:func:`bench.core.files.atomic_write_bytes`
+of ``serialise``'s bytes); a file that fails to load is set aside (:func:`set_aside`) and the value fitted again,
+so a corrupt cache never fails every later run.
+
+>>> fit_path("m", "c0ffee", "f00d", 3).name, cache_path("wae", "k", suffix=".pt").name
+('m-c0ffee-f00d-s3.pt', 'wae-k.pt')
+>>> import tempfile
+>>> p = Path(tempfile.mkdtemp()) / "fit.bin"
+>>> load_or_fit(p, lambda: b"fitted", serialise=bytes, deserialise=lambda q: q.read_bytes())
+(b'fitted', False)
+>>> load_or_fit(p, lambda: b"other", serialise=bytes, deserialise=lambda q: q.read_bytes())
+(b'fitted', True)
+>>> _ = p.write_bytes(b"not a number")        # a corrupt file: set aside, fitted again
+>>> load_or_fit(p, lambda: b"7", serialise=bytes, deserialise=lambda q: int(q.read_bytes()))
+(b'7', False)
+>>> sorted(q.name for q in p.parent.iterdir())
+['fit.bin', 'fit.bin.corrupt']
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Callable, TypeVar
+
+from bench.core.files import atomic_write_bytes
+
+__all__ = ["cache_root", "checkpoint_dir", "cache_path", "fit_path", "set_aside", "load_cached", "load_or_fit",
+           "npz_bytes"]
+
+T = TypeVar("T")
+_MISSING = object()
+
+
+def cache_root() -> Path:
+    """``$BENCH_CACHE``, else ``~/.cache/hri-bench`` (an empty ``$BENCH_CACHE`` counts as unset)."""
+    root = os.environ.get("BENCH_CACHE")
+    return Path(root) if root else Path.home() / ".cache" / "hri-bench"
+
+
+def checkpoint_dir() -> Path:
+    """``<cache>/checkpoints``: fitted models and cached features (simulated data sits beside, in synth/)."""
+    return cache_root() / "checkpoints"
+
+
+def cache_path(*parts: object, suffix: str) -> Path:
+    """``<cache>/checkpoints/<part>-<part>-...<suffix>``."""
+    return checkpoint_dir() / ("-".join(str(p) for p in parts) + suffix)
+
+
+def fit_path(method: str, config_hash: str, fingerprint: str, seed: int, suffix: str = ".pt") -> Path:
+    """The file of ``method``'s fit with this config hash on training data of this fingerprint at ``seed``."""
+    return cache_path(method, config_hash, fingerprint, f"s{seed}", suffix=suffix)
+
+
+def set_aside(path: Path, why: BaseException) -> Path:
+    """Rename an unreadable cache file to ``<name>.corrupt`` (kept for inspection, never read again) and say so
+    on stderr; the caller then recomputes it."""
+    aside = path.with_name(path.name + ".corrupt")
+    try:
+        os.replace(path, aside)
+    except OSError:
+        pass
+    print(f"warning: cached {path.name} could not be loaded ({type(why).__name__}: {str(why)[:120]}); set aside as "
+          f"{aside.name}, computing it again", file=sys.stderr, flush=True)
+    return aside
+
+
+def _load(path: Path, deserialise: Callable[[Path], T]) -> object:
+    if not path.is_file():
+        return _MISSING
+    try:
+        return deserialise(path)
+    except (Exception, MemoryError) as exc:  # noqa: BLE001 - any failure to read a cache file means: recompute
+        set_aside(path, exc)
+        return _MISSING
+
+
+def load_cached(path: Path, deserialise: Callable[[Path], T]) -> tuple[bool, T | None]:
+    """``(True, deserialise(path))``, or ``(False, None)`` when the file is missing or fails to load (any
+    exception: it is then set aside)."""
+    value = _load(Path(path), deserialise)
+    return (False, None) if value is _MISSING else (True, value)  # type: ignore[return-value]
+
+
+def npz_bytes(**arrays: object) -> bytes:
+    """The bytes ``np.savez`` writes for ``arrays``, in the order given (a serialiser for :func:`load_or_fit`)."""
+    import io
+
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def load_or_fit(path: Path, fit: Callable[[], T], *, serialise: Callable[[T], bytes],
+                deserialise: Callable[[Path], T], use_cache: bool = True) -> tuple[T, bool]:
+    """``(value, loaded)``: the cached value at ``path`` (``loaded`` True), else ``fit()``, written atomically as
+    ``serialise(value)``. ``deserialise`` reads the file at a path and raises on anything it cannot use; such a
+    file is set aside and the value fitted again. ``use_cache=False`` neither reads nor writes the cache."""
+    path = Path(path)
+    if use_cache:
+        hit, value = load_cached(path, deserialise)
+        if hit:
+            return value, True  # type: ignore[return-value]
+    value = fit()
+    if use_cache:
+        atomic_write_bytes(path, serialise(value))
+    return value, False

@@ -1,0 +1,1 @@
+"""Methods: one module (or small package) per method, registered by name in bench.run.plugins."""

@@ -1,0 +1,320 @@
+"""Run one cell (task, dataset, split, method, seed): load, fit, predict, score, time, store.
+
+>>> from bench.run.runner import run_cell                                    # doctest: +SKIP
+>>> result = run_cell("ekf", "aistpp", task="fusion")                   # doctest: +SKIP
+>>> result.record.metric("mpjpe@100ms").value                            # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from bench.methods.base import Method, config_hash
+from bench.core.errors import ConfigError, MethodError
+from bench.metrics.latency import measure_latency
+from bench.core.provenance import collect
+from bench.methods.registry import methods
+from bench.run.plugins import load_plugins
+from bench.core.progress import progress_bar
+from bench.datasets.registry import datasets
+from bench.run.store import SCHEMA_VERSION, Store, cell_stem
+from bench.tasks import get_task, task_impl
+from bench.core.types import Episode, Prediction, RunRecord
+
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
+
+
+@dataclass(frozen=True, slots=True)
+class Cell:
+    """The unit of scheduling."""
+
+    method: str
+    dataset: str
+    task: str | None = None      # None: the method's only task
+    split: str | None = None     # None: the task's default split
+    seed: int = 0
+    limit: int | None = None     # first K test episodes only (smoke runs); part of the key
+    preset: str | None = None    # a named config preset of the method, e.g. "full" (the paper's sizes)
+    pretrain: str | None = None  # "DATASET" or "DATASET:SPLIT": learn from it before the cell's own folds
+
+
+@dataclass(frozen=True, slots=True)
+class CellResult:
+    record: RunRecord
+    path: Path
+    skipped: bool                 # True when the store already held a record with this key
+
+
+@dataclass(frozen=True, slots=True)
+class LatencyProtocol:
+    warmup: int = 10
+    iterations: int = 100
+    threads: int = 1              # batch 1 on one thread: comparable across machines with more cores
+
+
+def resolve_task(method_cls: type[Method], task: str | None) -> str:
+    if task is None:
+        if len(method_cls.tasks) != 1:
+            raise ConfigError(f"method {method_cls.name!r} supports tasks {', '.join(method_cls.tasks)}; "
+                              f"choose one with --task")
+        return method_cls.tasks[0]
+    get_task(task)
+    if task not in method_cls.tasks:
+        raise ConfigError(f"method {method_cls.name!r} does not support task {task!r} "
+                          f"(it supports: {', '.join(method_cls.tasks)})")
+    return task
+
+
+def _predict(method: Method, episodes: Sequence[Episode], progress) -> list[Prediction]:
+    if progress is None:
+        preds = method.predict(episodes)
+    else:
+        bar = progress.add_task(f"{method.name}: predict", total=len(episodes))
+        preds = []
+        for ep in episodes:
+            preds.extend(method.predict([ep]))
+            progress.advance(bar)
+    if len(preds) != len(episodes):
+        raise MethodError(f"method {method.name!r} returned {len(preds)} predictions for {len(episodes)} episodes")
+    for ep, p in zip(episodes, preds):
+        if p.episode_id != ep.id:
+            raise MethodError(f"method {method.name!r} returned predictions out of order: "
+                              f"expected {ep.id!r}, got {p.episode_id!r}")
+    return preds
+
+
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """Everything a cell needs before any method code runs."""
+
+    key: dict
+    stem: str
+    task: str
+    impl: object
+    method_cls: type[Method]
+    dataset: object
+    folds: list
+    config: object
+    pretrain: list | None = None  # raw episodes of the pre-training dataset, or None
+
+
+def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], dict]:
+    """The episodes and key entry of ``--pretrain-on DATASET[:SPLIT]``.
+
+    Without a split every episode of the dataset is used; with one, the training side of that split (which
+    must have a single fold: a model pre-trains once).
+    """
+    name, _, split = spec.partition(":")
+    if not name:
+        raise ConfigError(f"--pretrain-on expects DATASET or DATASET:SPLIT, got {spec!r}")
+    if name == test_dataset:
+        raise ConfigError(f"--pretrain-on {name}: the cell already tests on {name}; its own training folds are "
+                          f"used without pre-training")
+    ds = datasets.get(name)()
+    if split:
+        folds = ds.folds(ds.resolve_split(split, split))
+        if len(folds) != 1:
+            raise ConfigError(f"--pretrain-on {spec}: split {split!r} has {len(folds)} folds; pre-training needs a "
+                              f"split with one training side (or none: every episode)")
+        episodes = list(folds[0][0])
+    else:
+        episodes = ds.episodes()
+    if not episodes:
+        raise ConfigError(f"--pretrain-on {spec}: no training episodes")
+    entry = {"dataset": name, "dataset_revision": ds.revision, "split": split or "all episodes",
+             "synthetic": bool(ds.synthetic)}
+    return episodes, entry
+
+
+def _config(method_cls: type[Method], preset: str | None):
+    """The method's default config, or a named preset such as ``full`` (the paper's sizes)."""
+    if preset is None:
+        return None
+    presets = _presets(method_cls)
+    if preset not in presets:
+        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r} (presets: "
+                          f"{', '.join(presets) or 'none'})")
+    return getattr(method_cls.Config, preset)()
+
+
+def _presets(method_cls: type[Method]) -> list[str]:
+    """The config presets of a method: the public classmethods its Config class itself defines."""
+    cfg = method_cls.Config
+    return sorted(name for klass in getattr(cfg, "__mro__", (cfg,)) if klass is not object
+                  for name, value in vars(klass).items() if isinstance(value, classmethod) and not name.startswith("_"))
+
+
+def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
+          data_root: str | Path | None, preset: str | None = None, pretrain: str | None = None) -> _Plan:
+    method_cls = methods.get(method)
+    config = _config(method_cls, preset)
+    task_name = resolve_task(method_cls, task)
+    spec = get_task(task_name)
+    impl = task_impl(task_name)
+    load_plugins()
+    ds = datasets.get(dataset)(root=data_root)
+    split_name = ds.resolve_split(split, spec.default_split)
+    folds = ds.folds(split_name)
+    if limit is not None:
+        if limit < 1:
+            raise ConfigError(f"--limit must be at least 1, got {limit}")
+        folds = [(train, test[:limit]) for train, test in folds]
+    folds = [(train, test) for train, test in folds if test]
+    if not folds:
+        raise ConfigError(f"split {split_name!r} of dataset {dataset!r} has no test episodes")
+    key = {
+        "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
+        "method": method_cls.name, "method_version": method_cls.version,
+        "config_hash": config_hash(method_cls(config, seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
+        "inputs_hash": impl.inputs_hash(), "limit": limit,
+        **({"preset": preset} if preset else {}),   # only presets change the key: default configs keep theirs
+    }
+    pre_eps = None
+    if pretrain is not None:
+        pre_eps, entry = _pretrain_plan(pretrain, dataset)   # --data-root is the tested set's
+        if any(train for train, _ in folds) and not method_cls.fine_tunes:
+            raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry['dataset']} "
+                              f"would be discarded by the training folds of split {split_name!r}; pick a split "
+                              f"with no training side or a method that fine-tunes")
+        key["pretrain"] = entry
+    stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed, preset=preset, limit=limit,
+                     pretrain=pretrain)
+    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps)
+
+
+def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
+             limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
+             data_root: str | Path | None = None, progress: bool = False, preset: str | None = None,
+             pretrain: str | None = None, latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
+    """Run one cell and store its record atomically; skip it when the store has a record with the same key.
+
+    ``pretrain`` ("DATASET" or "DATASET:SPLIT") makes every fold's model learn from that dataset first
+    (:meth:`Method.pretrain`), in the tested dataset's joint layout where the task can retarget it; the
+    record's key names it. A lock per cell makes a second process that asks for the same cell wait, then find
+    the record and skip.
+    """
+    t_start = time.perf_counter()
+    store = store if isinstance(store, Store) else Store(store)
+    plan = _plan(method, dataset, task, split, seed, limit, data_root, preset, pretrain)
+    if not force and store.matches(plan.stem, plan.key):   # stored already: no lock needed (a read-only store works)
+        return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
+    with store.lock(plan.stem):
+        if not force and store.matches(plan.stem, plan.key):
+            return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
+        return _execute(plan, store, seed, progress, latency, t_start)
+
+
+def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: LatencyProtocol,
+             t_start: float) -> CellResult:
+    impl, method_cls = plan.impl, plan.method_cls
+    test_eps: list[Episode] = []
+    preds: list[Prediction] = []
+    pre = _prepared_pretrain(plan, seed)
+    with progress_bar(progress) as bar:
+        for train, test in plan.folds:  # one model per fold: cross-validation never lets a model see its test subject
+            model = method_cls(plan.config, seed=seed)
+            if pre is not None:
+                model.pretrain(pre, plan.task)
+            if train:
+                model.fit(impl.prepare(train, seed), plan.task)
+            fold_eps = impl.prepare(test, seed)
+            preds.extend(_predict(model, fold_eps, bar))
+            test_eps.extend(fold_eps)
+    metrics = impl.score(test_eps, preds, seed)
+    extras = impl.extras(test_eps, preds)
+
+    lat = None  # latency and complexity are those of the last fold's model
+    step = model.latency_step(test_eps[0])
+    if step is not None:
+        lat = measure_latency(step, warmup=latency.warmup, iterations=latency.iterations, threads=latency.threads,
+                              what=f"{method_cls.name}: one real-time step, batch 1")
+    # params/FLOPs of the model that ran, and of the paper's full network at its input (beside its claims)
+    complexity: dict[str, float] = {}
+    for tm, paper in ((model.torch_model(), False), (model.paper_model(), True)):
+        if tm is None:
+            continue
+        from bench.metrics.complexity import complexity as measure  # torch only when a method has a model
+
+        module, input_shape = tm
+        tag = f"_paper_config@{input_shape[-2]}x{input_shape[-1]}" if paper else ""
+        complexity.update({f"{k}{tag}": float(v) for k, v in measure(module, input_shape).items()})
+
+    pred_ref = store.write_predictions(plan.stem, preds)
+    record = RunRecord(
+        schema_version=SCHEMA_VERSION, key=plan.key, metrics=tuple(metrics), latency=lat, complexity=complexity,
+        provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
+        synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds), extras=extras,
+    )
+    path = store.write_record(plan.stem, record)
+    return CellResult(record, path, skipped=False)
+
+
+def _prepared_pretrain(plan: _Plan, seed: int) -> list[Episode] | None:
+    """The pre-training episodes as the task prepares them, in the tested episodes' joint layout."""
+    if plan.pretrain is None:
+        return None
+    target = next(ep for _, test in plan.folds for ep in test).skeleton
+    episodes = plan.pretrain
+    if any(ep.skeleton.name != target.name for ep in episodes):
+        episodes = plan.impl.adapt_layout(episodes, target)
+    return plan.impl.prepare(episodes, seed)
+
+
+def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
+    """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
+    k = record.key
+    plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
+                 k.get("limit"), data_root, k.get("preset"), _pretrain_spec(k))  # type: ignore[arg-type]
+    if plan.key["dataset_revision"] != k["dataset_revision"]:
+        raise ConfigError(f"{where}dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run "
+                          f"was made on {k['dataset_revision']}; re-run the cell instead")
+    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
+
+
+def _pretrain_spec(key) -> str | None:
+    """``--pretrain-on`` of a stored key."""
+    pre = key.get("pretrain")
+    if not pre:
+        return None
+    return pre["dataset"] + ("" if pre["split"] == "all episodes" else f":{pre['split']}")
+
+
+def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
+    """The episodes a stored run predicted, rebuilt from its dataset and task (no method code runs)."""
+    return _replan(record, data_root, "")[1]
+
+
+def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:
+    """Score a stored run again under the current metric protocol from its stored predictions.
+
+    No method code runs: the test episodes are rebuilt from the dataset (whose revision must match the
+    record's) and the task's current ``score`` is applied to the predictions the record points at.
+    """
+    t_start = time.perf_counter()
+    old = store.get(record_path.stem)
+    if old is None:
+        raise ConfigError(f"no record {record_path} in store {store.root}")
+    k = old.key
+    plan, episodes = _replan(old, data_root, f"{record_path}: ")
+    if plan.key["inputs_hash"] != k.get("inputs_hash"):
+        raise ConfigError(f"{record_path}: the task's inputs changed since this run (inputs hash "
+                          f"{k.get('inputs_hash')} -> {plan.key['inputs_hash']}); re-run the cell instead")
+    preds = store.load_predictions(old)
+    if [p.episode_id for p in preds] != [e.id for e in episodes]:
+        raise ConfigError(f"{record_path}: stored predictions are for other episodes than the task prepares")
+    metrics = plan.impl.score(episodes, preds, int(k["seed"]))
+    extras = plan.impl.extras(episodes, preds)
+    key = {**k, "protocol_hash": plan.key["protocol_hash"]}
+    if tuple(metrics) == tuple(old.metrics) and key == dict(k):
+        return CellResult(old, record_path, skipped=True)  # nothing changed
+    provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k["protocol_hash"],
+                  "inference_provenance": dict(old.provenance)}
+    from dataclasses import replace
+
+    record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance, extras=extras)
+    with store.lock(plan.stem):
+        path = store.write_record(plan.stem, record)
+    return CellResult(record, path, skipped=False)

@@ -1,0 +1,63 @@
+"""The task protocol: what every task implements, and the hooks the run and report layers call on every task.
+
+A task turns loaded episodes into the episodes a method sees (:meth:`TaskBase.prepare`) and scores the
+method's predictions against them (:meth:`TaskBase.score`); its protocol and inputs hashes are part of every
+cell key. The other hooks have defaults, so the runner and the leaderboard call them on any task without
+asking whether it has them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Mapping, Sequence
+
+from bench.core.types import Episode, MetricValue, Prediction, Skeleton, Task
+
+__all__ = ["TaskBase", "ReportFigure", "ComplexitySection"]
+
+
+@dataclass(frozen=True, slots=True)
+class ReportFigure:
+    """A figure an analysis writes beside the leaderboard, shown under the task's tables when it exists."""
+
+    path: str          # relative to the leaderboard folder
+    alt: str
+    caption: str       # what it shows and where its provenance is
+
+
+@dataclass(frozen=True, slots=True)
+class ComplexitySection:
+    """A model-complexity table for the task: each method's network at the paper's input, from the records'
+    ``complexity["params_paper_config@HxW"]``, beside the paper's claims, as ratios to ``reference``."""
+
+    reference: str                                   # registry name of the method the ratios divide by
+    paper_names: Mapping[str, str] = field(default_factory=dict)   # registry name -> the paper's name
+
+
+class TaskBase:
+    """Base class of the tasks."""
+
+    spec: ClassVar[Task]
+    figures: ClassVar[tuple[ReportFigure, ...]] = ()
+    complexity: ClassVar[ComplexitySection | None] = None
+
+    def prepare(self, episodes: Sequence[Episode], seed: int) -> list[Episode]:
+        raise NotImplementedError
+
+    def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
+        raise NotImplementedError
+
+    def protocol_hash(self) -> str:
+        raise NotImplementedError
+
+    def inputs_hash(self) -> str:
+        raise NotImplementedError
+
+    def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
+        """Task-specific tables stored in the record (confusion matrix, curves, ...); none by default."""
+        return {}
+
+    def adapt_layout(self, episodes: Sequence[Episode], target: Skeleton) -> list[Episode]:
+        """``episodes`` in the joint layout ``target`` (pre-training on another dataset); kept as they are by
+        default, for tasks that do not retarget."""
+        return list(episodes)
