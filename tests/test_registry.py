@@ -54,8 +54,9 @@ def test_builtin_registries_resolve_every_entry():
         assert isinstance(metrics.get(name), Metric)
 
 
-def test_entry_point_plugin_registers(tmp_path, monkeypatch):
-    """A third-party package adds a method through the bench.plugins entry-point group."""
+@pytest.fixture
+def demo_plugin(tmp_path, monkeypatch):
+    """An installed third-party package whose ``bench.plugins`` entry point registers the method "demo-plugin"."""
     dist = tmp_path / "bench_plugin_demo-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: bench-plugin-demo\nVersion: 0.1\n")
@@ -72,12 +73,27 @@ def test_entry_point_plugin_registers(tmp_path, monkeypatch):
 
     reset_plugins_for_tests()
     try:
-        load_plugins()
-        assert "demo-plugin" in methods
-        assert methods.get("demo-plugin").name == "demo-plugin"
+        yield methods
     finally:
         methods._entries.pop("demo-plugin", None)
         methods._loaded.pop("demo-plugin", None)
+        reset_plugins_for_tests()
+
+
+def test_entry_point_plugin_registers(demo_plugin):
+    """A third-party package adds a method through the bench.plugins entry-point group."""
+    assert "demo-plugin" not in demo_plugin      # the registry itself loads nothing: the composition root does
+    load_plugins()
+    assert "demo-plugin" in demo_plugin
+    assert demo_plugin.get("demo-plugin").name == "demo-plugin"
+
+
+def test_a_cell_finds_a_plugin_method_without_a_prior_load(demo_plugin):
+    """The runner loads the plugins before it looks the method up (the CLI is not the only way in)."""
+    from bench.run.runner import _plan
+
+    plan = _plan("demo-plugin", "aistpp", None, None, 0, 1, None)
+    assert plan.method_cls.name == "demo-plugin" and plan.key["method"] == "demo-plugin"
 
 
 @pytest.mark.parametrize("what", ["datasets", "methods", "metrics", "tasks"])
@@ -93,3 +109,4 @@ def test_bench_ls_imports_no_torch(what):
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
+

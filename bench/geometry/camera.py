@@ -6,8 +6,6 @@ top-left pixel's centre. The simulator renders through it and adapters attach it
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
-
 import numpy as np
 
 from bench.core.errors import ConfigError

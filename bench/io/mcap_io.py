@@ -38,7 +38,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from bench.core.errors import ConfigError, DatasetError, StoreError
+from bench.core.errors import ConfigError, DatasetError
 from bench.geometry.skeletons import LAYOUTS
 from bench.core.types import Episode, Prediction, Skeleton, Stream
 

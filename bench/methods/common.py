@@ -8,10 +8,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
 
-from bench.core.cache import checkpoint_dir, load_or_fit, set_aside
+from bench.core.cache import load_or_fit
 
-__all__ = ["checkpoint_dir", "deterministic_torch", "torch_bytes", "save_checkpoint", "load_checkpoint",
-           "fit_cached", "set_aside"]
+__all__ = ["deterministic_torch", "torch_bytes", "save_checkpoint", "load_checkpoint", "fit_cached"]
 
 
 @contextmanager

@@ -24,7 +24,6 @@ from scipy.optimize import linear_sum_assignment
 
 from bench.core.errors import MetricError
 from bench.core.arrays import as_float_array
-from bench.geometry.boxes import box_iou_xywh
 from bench.metrics.base import Metric
 
 __all__ = [

@@ -154,7 +154,7 @@ def _complexity_table(store: Store, out_dir: Path, task: str, section: Complexit
     """Params and FLOPs of each method's full (paper) network at the paper's input, from the task's run records
     that measured it (``complexity["params_paper_config@HxW"]``), beside the paper's claims, with each method's
     ratio to the section's reference method as we measure it and as the paper states it."""
-    _PAPER_NAMES, _REFERENCE = section.paper_names, section.reference
+    names, reference = section.paper_names, section.reference
     found: dict[str, tuple[str, str, float, float]] = {}
     for path, rec in store.records():   # sorted: the first record of each method is the one shown
         if rec.key["task"] != task:
@@ -168,15 +168,16 @@ def _complexity_table(store: Store, out_dir: Path, task: str, section: Complexit
     if not found:
         return None
     claims = {(c.method, c.metric): c.value for c in claims_for(task) if c.metric in ("params", "gflops")}
-    ref = found.get(_REFERENCE)
-    ref_paper = (claims.get((_PAPER_NAMES[_REFERENCE], "params")), claims.get((_PAPER_NAMES[_REFERENCE], "gflops")))
+    ref = found.get(reference)
+    ref_paper = (claims.get((names[reference], "params")), claims.get((names[reference], "gflops")))
     columns = ("rank", "method", "params (M)", "FLOPs (G)", "input", "paper params (M)", "paper GFLOPs",
-               f"params / FLOPs ÷ {_REFERENCE}, ours", f"params / FLOPs ÷ {_REFERENCE}, paper", "record")
+               f"params / FLOPs ÷ {reference}, ours", f"params / FLOPs ÷ {reference}, paper", "record")
     csv = io.StringIO()
     csv.write("method,input,params,flops,paper_params,paper_gflops,record\n")
     rows = []
     for rank, (method, (record, size, params, flops)) in enumerate(sorted(found.items(), key=lambda kv: kv[1][2]), 1):
-        pp, pf = claims.get((_PAPER_NAMES.get(method, ""), "params")), claims.get((_PAPER_NAMES.get(method, ""), "gflops"))
+        paper_name = names.get(method, "")
+        pp, pf = claims.get((paper_name, "params")), claims.get((paper_name, "gflops"))
         ours = f"{params / ref[2]:.3f} / {flops / ref[3]:.3f}" if ref else "–"
         paper = (f"{pp / ref_paper[0]:.3f} / {pf / ref_paper[1]:.3f}"
                  if None not in (pp, pf, *ref_paper) else "–")

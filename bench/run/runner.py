@@ -149,12 +149,12 @@ def _presets(method_cls: type[Method]) -> list[str]:
 
 def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: int, limit: int | None,
           data_root: str | Path | None, preset: str | None = None, pretrain: str | None = None) -> _Plan:
+    load_plugins()                       # a plugin's method or dataset is looked up like a built-in
     method_cls = methods.get(method)
     config = _config(method_cls, preset)
     task_name = resolve_task(method_cls, task)
     spec = get_task(task_name)
     impl = task_impl(task_name)
-    load_plugins()
     ds = datasets.get(dataset)(root=data_root)
     split_name = ds.resolve_split(split, spec.default_split)
     folds = ds.folds(split_name)

@@ -19,7 +19,6 @@ import json
 import math
 import os
 import re
-import tempfile
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
