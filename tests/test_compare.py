@@ -38,7 +38,7 @@ def test_compare_two_records_and_two_stores(tmp_path, capsys):
 
 
 def _shifted(rec, delta=0.0, **key):
-    return replace(rec, key={**rec.key, **key}, metrics=tuple(replace(m, value=m.value + delta) for m in rec.metrics))
+    return replace(rec, key=replace(rec.key, **key), metrics=tuple(replace(m, value=m.value + delta) for m in rec.metrics))
 
 
 def test_check_reproduction_cell_by_cell(tmp_path, capsys):
@@ -75,6 +75,6 @@ def test_trained_methods_get_the_statistical_tolerance(tmp_path):
 
     s = Store(tmp_path / "s")
     rec = run_cell("hold-last", "aistpp", store=s).record
-    trained = replace(rec, key={**rec.key, "method": "dlsam-m4"})     # dlsam-m4 is trained by SGD
+    trained = replace(rec, key=replace(rec.key, method="dlsam-m4"))     # dlsam-m4 is trained by SGD
     m = trained.metric("mpjpe@100ms")
     assert tolerance(trained, m.name) == pytest.approx(max((m.ci_high - m.ci_low) / 2, TRAINED_RTOL * m.value))

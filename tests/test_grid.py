@@ -137,8 +137,8 @@ def test_rescore_uses_stored_predictions_and_calls_no_method_code(tmp_path, monk
     monkeypatch.setattr(FusionTask, "protocol_hash", lambda self: "new-protocol")
     new = rescore(res.path, store)
     assert [m.name for m in new.record.metrics] == ["mpjpe@100ms", "mpjpe@400ms"]
-    assert new.record.key["protocol_hash"] == "new-protocol"
-    assert new.record.provenance["rescored_from_protocol"] == res.record.key["protocol_hash"]
+    assert new.record.key.protocol_hash == "new-protocol"
+    assert new.record.provenance["rescored_from_protocol"] == res.record.key.protocol_hash
     assert new.record.latency == res.record.latency and new.record.predictions == res.record.predictions
 
 
@@ -165,7 +165,7 @@ def test_rescore_cli_reports_every_record_and_goes_on_past_a_refusal(tmp_path, c
     assert "0 rescored, 0 refused of 2 records" in capsys.readouterr().out.replace("2 unchanged, ", "")
     stem = "fusion__aistpp__all__ekf__seed0"
     rec = store.get(stem)
-    store.write_record(stem, _replace(rec, key={**rec.key, "dataset_revision": "000000000000"}))
+    store.write_record(stem, _replace(rec, key=_replace(rec.key, dataset_revision="000000000000")))
     assert main(["rescore", "--store", str(store.root)]) == 1
     out = capsys.readouterr().out
     assert "refused" in out and "was made on 000000000000" in out and "1 unchanged, 0 rescored, 1 refused" in out

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from bench.cli import main
+from bench.core.types import PretrainKey
 from bench.report.leaderboard import build
 from bench.report.regress import compare, update_baseline
 from bench.run.store import record_from_json
@@ -96,13 +97,12 @@ def test_complexity_table_and_pretrained_rows_come_from_the_records(filled, tmp_
     a pre-trained run is its own row, labelled with its pre-training set."""
     base = filled.get("fusion__aistpp__all__ekf__seed0")
     for method, params, flops in (("hrnet-w32", 28.5e6, 15.3e9), ("mc-hrnet-am", 1.65e6, 0.59e9)):
-        rec = replace(base, key={**base.key, "method": method, "task": "keypoints2d"}, complexity={
+        rec = replace(base, key=replace(base.key, method=method, task="keypoints2d"), complexity={
             "params": 1.0, "flops": 2.0, "params_paper_config@256x192": params, "flops_paper_config@256x192": flops})
         filled.write_record(f"keypoints2d__aistpp__all__{method}__seed0", rec)
-    pre = replace(base, key={**base.key, "pretrain": {"dataset": "aistpp-sim", "dataset_revision": "x",
-                                                      "split": "all episodes", "synthetic": True}})
+    pre = replace(base, key=replace(base.key, pretrain=PretrainKey("aistpp-sim", "x", "all episodes", True)))
     filled.write_record("fusion__aistpp__all__ekf__seed0__pre-aistpp-sim", pre)
-    other_split = replace(base, key={**base.key, "split": "crossmodal"})
+    other_split = replace(base, key=replace(base.key, split="crossmodal"))
     filled.write_record("fusion__aistpp__crossmodal__ekf__seed0", other_split)
     build(filled, tmp_path)
     text = (tmp_path / "README.md").read_text()

@@ -98,14 +98,15 @@ def test_runner_pretrains_in_the_tested_layout_then_fine_tunes(recorder, tmp_pat
     # (one episode per delay), then the fold's own training side fine-tuned
     assert recorder.calls[0] == ("pretrain", 2, frozenset({"unity18"}))
     assert recorder.calls[1][0] == "fit" and recorder.calls[1][2] == frozenset({"unity18"})
-    pre = res.record.key["pretrain"]
-    assert pre["dataset"] == "aistpp" and pre["split"] == "all episodes" and pre["synthetic"] is False
+    pre = res.record.key.pretrain
+    assert pre.dataset == "aistpp" and pre.split == "all episodes" and pre.synthetic is False
+    assert pre.spec == "aistpp"
     assert res.path.name.endswith("__pre-aistpp.json")
     again = run_cell(recorder.name, "dlsam-sim", task="fusion", split="dlsam-1-2", pretrain="aistpp", store=tmp_path,
                      limit=1)
     assert again.skipped and len(recorder.calls) == 2
     plain = run_cell(recorder.name, "dlsam-sim", task="fusion", split="dlsam-1-2", store=tmp_path, limit=1)
-    assert not plain.skipped and "pretrain" not in plain.record.key and plain.path != res.path
+    assert not plain.skipped and plain.record.key.pretrain is None and plain.path != res.path
 
 
 def test_runner_refuses_pretraining_a_method_that_cannot_fine_tune(recorder, tmp_path):

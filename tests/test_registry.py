@@ -93,7 +93,7 @@ def test_a_cell_finds_a_plugin_method_without_a_prior_load(demo_plugin):
     from bench.run.runner import _plan
 
     plan = _plan("demo-plugin", "aistpp", None, None, 0, 1, None)
-    assert plan.method_cls.name == "demo-plugin" and plan.key["method"] == "demo-plugin"
+    assert plan.method_cls.name == "demo-plugin" and plan.key.method == "demo-plugin"
 
 
 @pytest.mark.parametrize("what", ["datasets", "methods", "metrics", "tasks"])
@@ -110,3 +110,15 @@ def test_bench_ls_imports_no_torch(what):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
 
+
+def test_tasks_declare_their_metrics_by_registry_name():
+    """Every metric a task reports is a registry entry, and the task's spec is that entry's (one description)."""
+    from bench.metrics.registry import metrics
+    from bench.tasks import TASKS
+
+    for task in TASKS.values():
+        for spec in task.metrics:
+            assert spec == metrics.get(spec.name).spec, (task.name, spec.name)
+    names = [n for n in metrics]
+    assert len(names) == len(set(names)) and "mota" in names and "clear_mota" in names
+    assert metrics.get("mota").unit == "%" and metrics.get("clear_mota").unit == "fraction"   # one meaning per name

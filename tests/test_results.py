@@ -81,3 +81,30 @@ def test_frame_has_a_row_per_cell_and_metric(store):
     df = store.frame()
     assert len(df) == 12 and set(df["method"]) == {"hold-last", "ekf"}
     assert np.isfinite(df["value"]).all() and (df["synthetic"] == False).all()  # noqa: E712
+
+
+def test_the_typed_cell_key_is_stored_as_is_and_read_back_unchanged():
+    """Every committed record reads into a CellKey and writes back to the same bytes (no field dropped, added or
+    reformatted); a mistyped, missing or unknown key field is one StoreError naming it."""
+    from bench.core.paths import LEADERBOARDS
+    from bench.core.types import CellKey, PretrainKey
+    from bench.run.store import read_record, record_to_json
+
+    paths = sorted((LEADERBOARDS / "results" / "records").glob("*.json"))
+    assert paths
+    for path in paths:
+        rec = read_record(path)
+        assert isinstance(rec.key, CellKey) and record_to_json(rec) == path.read_text(), path.name
+        assert CellKey.from_dict(rec.key.as_dict()) == rec.key
+    pre = next(read_record(p) for p in paths if "__pre-" in p.name).key.pretrain
+    assert isinstance(pre, PretrainKey) and pre.spec.startswith(pre.dataset)
+    raw = json.loads(paths[0].read_text())
+    for field, value, message in (("seed", "0", "key.seed: expected an integer"),
+                                  ("method", None, "key.method: expected a string"),
+                                  ("colour", "red", "key: unexpected field 'colour'"),
+                                  ("pretrain", {"dataset": "x"}, "key.pretrain: expected an object")):
+        bad = {**raw, "key": {**raw["key"], field: value}}
+        if value is None:
+            del bad["key"][field]
+        with pytest.raises(StoreError, match=message):
+            record_from_json(json.dumps(bad), paths[0])

@@ -4,10 +4,10 @@ from bench.run.suites import COVERAGE, FULL_ONLY, SUITES, get_suite
 
 
 def test_every_registered_method_is_covered_by_the_full_suite():
-    covered = {e[0] for e in COVERAGE + FULL_ONLY}
+    covered = {c.method for c in COVERAGE + FULL_ONLY}
     assert set(baselines) <= covered, f"methods missing from bench.run.suites.COVERAGE: {set(baselines) - covered}"
-    for m, d, task, *_ in COVERAGE + FULL_ONLY:
-        assert task in baselines.get(m).tasks and d in datasets
+    for c in COVERAGE + FULL_ONLY:
+        assert c.task in baselines.get(c.method).tasks and c.dataset in datasets
 
 
 def test_smoke_is_part_of_full_and_default_part_of_smoke():

@@ -43,7 +43,7 @@ def _cmd_export(args) -> int:
         path, record = _load_record(store, args.run)
         episodes = prepared_episodes(record, data_root=args.data_root)
         preds = store.load_predictions(record)
-        name = f"{record.key['dataset']}-{record.key['method']}"
+        name = f"{record.key.dataset}-{record.key.method}"
     else:
         if not args.dataset:
             raise ConfigError("bench export lerobot needs a DATASET or --run RECORD")

@@ -25,10 +25,8 @@ def _cmd_leaderboard(args) -> int:
             console.print("the store is empty: run `bench suite default` first")
         for t in tabs:
             table = Table(*[c for c in t.columns if c != "record"], title=f"{t.task} on {t.dataset}")
-            for row in t.rows:
-                # the terminal shows the CI of the primary metric only; the files keep all of them
-                cells = [c.split(" [")[0] if 3 <= i < len(row) - 5 else c for i, c in enumerate(row)]
-                table.add_row(*(escape(c) for c in cells[:-1]))
+            for row in t.brief:        # the CI of the primary metric only; the files keep all of them
+                table.add_row(*(escape(c) for c in row))
             console.print(table)
         return 0
     written = build(store, out)

@@ -44,9 +44,9 @@ def _run_one(cell, args, console) -> int:
                       limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
                       progress=console.is_terminal, preset=cell.preset, pretrain=cell.pretrain)
     k = result.record.key
-    title = f"{k['method']} on {k['dataset']} ({k['task']}, split {k['split']}, seed {k['seed']})"
-    if k.get("pretrain"):
-        title += f", pre-trained on {k['pretrain']['dataset']}"
+    title = f"{k.method} on {k.dataset} ({k.task}, split {k.split}, seed {k.seed})"
+    if k.pretrain:
+        title += f", pre-trained on {k.pretrain.dataset}"
     if result.skipped:
         console.print(f"[dim]skipped {title}: the store already holds this cell ({result.path}); "
                       f"--force runs it again[/dim]")

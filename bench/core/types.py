@@ -15,11 +15,13 @@ if TYPE_CHECKING:  # annotation only: core does not import the layers above it
     from bench.geometry.camera import Camera
 
 __all__ = [
+    "CellKey",
     "Direction",
     "Episode",
     "LatencyStats",
     "MetricSpec",
     "MetricValue",
+    "PretrainKey",
     "Prediction",
     "RunRecord",
     "Skeleton",
@@ -207,12 +209,91 @@ class Task:
 
 
 @dataclass(frozen=True, slots=True)
+class PretrainKey:
+    """The pre-training set of a cell run with ``--pretrain-on``: what the models learnt from first."""
+
+    dataset: str
+    dataset_revision: str
+    split: str                    # "all episodes" when the whole set was used
+    synthetic: bool
+
+    @property
+    def spec(self) -> str:
+        """The ``--pretrain-on`` argument that names it: ``DATASET`` or ``DATASET:SPLIT``."""
+        return self.dataset + ("" if self.split == "all episodes" else f":{self.split}")
+
+
+_KEY_TEXT = ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash",
+             "protocol_hash", "inputs_hash")
+
+
+@dataclass(frozen=True, slots=True)
+class CellKey:
+    """What identifies a cell's result: a record is reused only when its key equals the planned one.
+
+    Stored in the record as :meth:`as_dict` (``preset`` and ``pretrain`` only when set) and read back with
+    :meth:`from_dict`, so nothing downstream parses a mapping back into arguments.
+    """
+
+    task: str
+    dataset: str
+    dataset_revision: str                     # the dataset files' revision (bench.datasets.base.file_revision)
+    split: str
+    method: str
+    method_version: str
+    config_hash: str                          # the method's name, version and resolved config
+    seed: int
+    protocol_hash: str                        # what the task scores and how
+    inputs_hash: str                          # what the task gives the method
+    limit: int | None = None                  # first K test episodes of each fold (--limit)
+    preset: str | None = None                 # a named config preset (--preset)
+    pretrain: PretrainKey | None = None       # --pretrain-on
+
+    def as_dict(self) -> dict[str, object]:
+        out: dict[str, object] = {f: getattr(self, f) for f in (*_KEY_TEXT, "seed", "limit")}
+        if self.preset:
+            out["preset"] = self.preset
+        if self.pretrain is not None:
+            p = self.pretrain
+            out["pretrain"] = {"dataset": p.dataset, "dataset_revision": p.dataset_revision, "split": p.split,
+                               "synthetic": p.synthetic}
+        return out
+
+    @classmethod
+    def from_dict(cls, raw: Mapping[str, object]) -> CellKey:
+        """The key stored as ``raw``; a ValueError names the first field that is missing, extra or mistyped."""
+        def need(ok: bool, field: str, expected: str) -> None:
+            if not ok:
+                raise ValueError(f"key.{field}: expected {expected}, found {raw.get(field)!r:.60}")
+
+        extra = sorted(set(raw) - {*_KEY_TEXT, "seed", "limit", "preset", "pretrain"})
+        if extra:
+            raise ValueError(f"key: unexpected field {extra[0]!r}")
+        for f in _KEY_TEXT:
+            need(isinstance(raw.get(f), str), f, "a string")
+        for f in ("seed", "limit"):
+            v = raw.get(f)
+            need((f == "limit" and v is None) or (isinstance(v, int) and not isinstance(v, bool)), f, "an integer")
+        need(raw.get("preset") is None or isinstance(raw["preset"], str), "preset", "a string")
+        pre = raw.get("pretrain")
+        pretrain = None
+        if pre is not None:
+            need(isinstance(pre, Mapping) and set(pre) == {"dataset", "dataset_revision", "split", "synthetic"}
+                 and all(isinstance(pre[f], str) for f in ("dataset", "dataset_revision", "split"))
+                 and isinstance(pre["synthetic"], bool), "pretrain",
+                 "an object with dataset, dataset_revision, split (strings) and synthetic (true/false)")
+            pretrain = PretrainKey(str(pre["dataset"]), str(pre["dataset_revision"]), str(pre["split"]),
+                                   bool(pre["synthetic"]))
+        return cls(**{f: raw[f] for f in _KEY_TEXT}, seed=int(raw["seed"]),  # type: ignore[arg-type]
+                   limit=raw.get("limit"), preset=raw.get("preset") or None, pretrain=pretrain)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True, slots=True)
 class RunRecord:
     """Everything one cell produced: key, metrics, latency, complexity and provenance. Stored as JSON."""
 
     schema_version: int
-    key: Mapping[str, object]                 # task, dataset, dataset_revision, split, method, method_version,
-                                              # config_hash, seed, protocol_hash, limit
+    key: CellKey
     metrics: tuple[MetricValue, ...]
     latency: LatencyStats | None
     complexity: Mapping[str, float]           # params, flops (FLOPs = 2 x MACs) where they apply

@@ -43,7 +43,7 @@ from bench.geometry.skeletons import BLAZEPOSE33, coco17_to_layout
 from bench.core.types import Episode, Prediction
 from bench.core.paths import REPO_ROOT
 
-__all__ = ["BlazePose", "BlazePoseConfig", "crop_square", "to_layout"]
+__all__ = ["BlazePose", "BlazePoseConfig", "crop_square"]
 
 _REPO = REPO_ROOT
 _MODES = ("auto", "image", "video")
@@ -135,7 +135,6 @@ def crop_square(img: np.ndarray, box: np.ndarray, margin: float, size: int) -> t
     return cv2.resize(patch, (size, size), interpolation=interp), float(x0), float(y0), float(side_px)
 
 
-to_layout = coco17_to_layout   # kept under its old name
 
 
 class BlazePose(Method):
@@ -238,7 +237,7 @@ class BlazePose(Method):
             finally:
                 for lm in tracks.values():
                     lm.close()
-        joints = to_layout(coco, ep.skeleton)
+        joints = coco17_to_layout(coco, ep.skeleton)
         return Prediction(episode_id=ep.id, joints2d=joints, scores=scores)
 
     def latency_step(self, episode: Episode) -> Callable[[], object] | None:

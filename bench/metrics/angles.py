@@ -172,8 +172,9 @@ def mean_detection_rate(angle_conf: np.ndarray, epsilon: float = 0.2) -> float:
 
 
 ANGLE_RMSE = Metric("angle_rmse", "lower", "deg",
-                    "mean over angles of the joint-angle RMSE over detected frames (all confidences >= eps, 0.2)",
+                    "mean over the 4 hip/knee angles of the RMSE over detected frames (confidence >= eps 0.2)",
                     mean_angle_rmse_at, reference="paper 002 section 3.7 (no reference code)")
 ANGLE_DETECTION_RATE = Metric("angle_detection_rate", "higher", "fraction",
-                              "mean over angles of the fraction of frames whose three joints have confidence >= eps",
+                              "fraction of frames in which an angle is detected (confidence >= eps 0.2), mean over "
+                              "the 4 angles",
                               mean_detection_rate, reference="paper 002 section 3.7 (no reference code)")

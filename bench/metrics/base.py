@@ -21,7 +21,7 @@ class Metric:
     direction: Direction
     unit: str
     description: str
-    fn: Callable[..., object]
+    fn: Callable[..., object] | None = None  # None: a reported metric no single function computes
     reference: str = ""  # the implementation it must match, where there is one
 
     @property

@@ -194,13 +194,13 @@ def top5_accuracy(scores: np.ndarray, target: Sequence[int]) -> float:
     return top_k_accuracy(scores, target, k=5)
 
 
-ACCURACY = Metric("accuracy", "higher", "fraction", "fraction of samples with the correct predicted label",
+ACCURACY = Metric("accuracy", "higher", "fraction", "top-1 accuracy",
                   accuracy, reference="MMAction2 evaluation/functional/accuracy.py::top_k_accuracy (k=1)")
 MEAN_CLASS_ACCURACY = Metric("mean_class_accuracy", "higher", "fraction",
-                             "mean per-class recall; classes with no test sample count 0.0 (MMAction2)",
+                             "mean per-class recall; a class with no test sample counts 0 (MMAction2)",
                              mean_class_accuracy,
                              reference="MMAction2 evaluation/functional/accuracy.py::mean_class_accuracy")
-MACRO_F1 = Metric("macro_f1", "higher", "fraction", "unweighted mean of per-class F1 over predicted and true labels",
+MACRO_F1 = Metric("macro_f1", "higher", "fraction", "unweighted mean of per-class F1",
                   macro_f1, reference="scikit-learn f1_score(average='macro', zero_division=0)")
 TOP5_ACCURACY = Metric("top5_accuracy", "higher", "fraction", "fraction of samples whose class is in the top 5 scores",
                        top5_accuracy, reference="MMAction2 evaluation/functional/accuracy.py::top_k_accuracy (k=5)")

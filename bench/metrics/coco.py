@@ -546,18 +546,13 @@ def _stat(field: str):
     return fn
 
 
-_DESCRIPTIONS = {
-    "AP": "COCO keypoint AP, OKS 0.50:0.95, maxDets 20", "AP50": "COCO keypoint AP at OKS 0.50",
-    "AP75": "COCO keypoint AP at OKS 0.75", "APm": "COCO keypoint AP, medium persons (32²-96² px²)",
-    "APl": "COCO keypoint AP, large persons (> 96² px²)", "AR": "COCO keypoint AR, OKS 0.50:0.95, maxDets 20",
-    "AR50": "COCO keypoint AR at OKS 0.50", "AR75": "COCO keypoint AR at OKS 0.75",
-    "ARm": "COCO keypoint AR, medium persons", "ARl": "COCO keypoint AR, large persons",
-}
-# Registry entries: oks_ap, oks_ap50, ..., oks_arl.
+_WHAT = {"AP": "AP, OKS 0.50:0.95", "AP50": "AP at OKS 0.50", "AP75": "AP at OKS 0.75",
+         "APm": "AP, medium persons (32²-96² px²)", "APl": "AP, large persons (> 96² px²)", "AR": "AR, OKS 0.50:0.95",
+         "AR50": "AR at OKS 0.50", "AR75": "AR at OKS 0.75", "ARm": "AR, medium persons", "ARl": "AR, large persons"}
+# Registry entries: oks_ap, oks_ap50, ..., oks_arl, as the keypoints2d task reports them (top-down in GT boxes).
 COCO_KEYPOINT_METRICS: tuple[Metric, ...] = tuple(
-    Metric(f"oks_{f.lower()}", "higher", "fraction", _DESCRIPTIONS[f], _stat(f),
+    Metric(f"oks_{f.lower()}", "higher", "fraction",
+           f"COCO keypoint {_WHAT[f]}, maxDets 20 (pycocotools 2.0.11 parity), GT person boxes", _stat(f),
            reference=f"pycocotools 2.0.11 COCOeval(iouType='keypoints').stats[{i}]")
     for i, f in enumerate(_STAT_FIELDS)
 )
-# Named handles for the registry's lazy "module:attr" targets.
-(OKS_AP, OKS_AP50, OKS_AP75, OKS_APM, OKS_APL, OKS_AR, OKS_AR50, OKS_AR75, OKS_ARM, OKS_ARL) = COCO_KEYPOINT_METRICS

@@ -11,7 +11,8 @@ from bench.core.errors import MetricError
 from bench.core.arrays import as_float_array
 from bench.metrics.base import Metric, check_same_shape
 
-__all__ = ["mpjpe", "per_joint_errors", "MPJPE"]
+__all__ = ["mpjpe", "per_joint_errors", "MPJPE", "similarity_transform", "procrustes_align", "scale_align", "pa_mpjpe",
+           "n_mpjpe", "mpjve", "per_category_means", "PA_MPJPE", "N_MPJPE", "MPJVE"]
 
 
 def _poses(pred: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -60,11 +61,7 @@ MPJPE = Metric("mpjpe", "lower", "m", "mean per-joint position error", mpjpe,
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# Aligned errors (Protocol #2, N-MPJPE), velocity error and per-category means. Added after the three names above,
-# which other modules use with exactly the signatures and behaviour they have.
-
-__all__ += ["similarity_transform", "procrustes_align", "scale_align", "pa_mpjpe", "n_mpjpe", "mpjve",
-            "per_category_means", "PA_MPJPE", "N_MPJPE", "MPJVE"]
+# Aligned errors (Protocol #2, N-MPJPE), velocity error and per-category means
 
 
 def similarity_transform(pred: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ __all__ = [
     "TrackFrame", "ClearMOT", "IdentityScores", "clear_mot", "identity_scores",
     "combine_clear", "combine_identity", "mota", "idf1",
     "PoseFrame", "PoseTrackingResult", "head_size_xywh", "pose_tracking_mota", "pose_mota",
-    "MOTA", "MOTP", "IDF1", "POSE_MOTA",
+    "CLEAR_MOTA", "MOTP", "IDENTITY_F1", "POSE_MOTA",
 ]
 
 _EPS = np.finfo(float).eps
@@ -507,11 +507,11 @@ def pose_mota(frames: Sequence[PoseFrame], **kwargs: object) -> float:
 # ---------------------------------------------------------------------------------------------------------------
 # Registry entries
 
-MOTA = Metric("mota", "higher", "fraction", "CLEAR multiple object tracking accuracy (TrackEval)", mota,
-              reference="TrackEval trackeval/metrics/clear.py")
+CLEAR_MOTA = Metric("clear_mota", "higher", "fraction", "CLEAR multiple object tracking accuracy (TrackEval)", mota,
+                    reference="TrackEval trackeval/metrics/clear.py")
 MOTP = Metric("motp", "higher", "similarity", "CLEAR mean similarity (IoU/OKS) of matched pairs (TrackEval)",
               motp, reference="TrackEval trackeval/metrics/clear.py")
-IDF1 = Metric("idf1", "higher", "fraction", "identity F1 of globally matched trajectories (TrackEval)", idf1,
-              reference="TrackEval trackeval/metrics/identity.py")
+IDENTITY_F1 = Metric("identity_f1", "higher", "fraction", "identity F1 of globally matched trajectories (TrackEval)",
+                     idf1, reference="TrackEval trackeval/metrics/identity.py")
 POSE_MOTA = Metric("pose_mota", "higher", "%", "PoseTrack per-joint MOTA at PCKh 0.5, mean over joints", pose_mota,
                    reference="poseval/evaluateTracking.py (py-motmetrics MOTAccumulator per joint)")

@@ -104,7 +104,7 @@ def _exact_numerics(method: str) -> bool:
 def tolerance(record: RunRecord, metric: str) -> float:
     """How far ``metric`` of a reproduction of ``record`` may be from the record's value (module docstring)."""
     m = next(x for x in record.metrics if x.name == metric)
-    return _tolerance(m, _exact_numerics(str(record.key.get("method", ""))))
+    return _tolerance(m, _exact_numerics(record.key.method))
 
 
 def _tolerance(m, exact: bool) -> float:
@@ -126,15 +126,16 @@ class CellCheck:
 
 
 def _check(cell: str, a: RunRecord, b: RunRecord) -> CellCheck:
-    changed = [k for k in _IDENTITY if a.key.get(k) != b.key.get(k)]
+    changed = [k for k in _IDENTITY if getattr(a.key, k) != getattr(b.key, k)]
     if changed:
-        return CellCheck(cell, "other key", "; ".join(f"{k} {a.key.get(k)} -> {b.key.get(k)}" for k in changed))
+        return CellCheck(cell, "other key", "; ".join(f"{k} {getattr(a.key, k)} -> {getattr(b.key, k)}"
+                                                      for k in changed))
     bm = {m.name: m for m in b.metrics}
     missing = [m.name for m in a.metrics if m.name not in bm]
     if missing:
         return CellCheck(cell, "differs", f"no {', '.join(missing)} in B")
     worst, beyond = 0.0, []
-    exact = _exact_numerics(str(a.key.get("method", "")))
+    exact = _exact_numerics(a.key.method)
     for m in a.metrics:
         delta, tol = abs(bm[m.name].value - m.value), _tolerance(m, exact)
         if not delta <= tol:      # NaN on either side fails

@@ -36,7 +36,6 @@ def export_run_mcap(store, record_path: str | PathLike[str], out_path: str | Pat
     if missing:
         raise StoreError(f"{rp}: {len(missing)} stored predictions have no episode among the {len(by_id)} given "
                          f"(first: {missing[:3]}); pass the episodes the run predicted")
-    key = dict(record.key)
-    method = f"{key.get('method', '')}@{key.get('method_version', '')}"
-    return write_episodes_mcap(out_path, [by_id[p.episode_id] for p in preds], preds, method=method,
-                               run={"key": key})
+    return write_episodes_mcap(out_path, [by_id[p.episode_id] for p in preds], preds,
+                               method=f"{record.key.method}@{record.key.method_version}",
+                               run={"key": record.key.as_dict()})

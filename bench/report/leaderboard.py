@@ -32,6 +32,8 @@ class Table:
     columns: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]      # formatted cells, ranked
     csv: str                               # machine-readable version (full precision)
+    brief: tuple[tuple[str, ...], ...]     # the rows as a terminal shows them: the CI of the first (primary)
+                                           # metric only, no record column
 
     @property
     def slug(self) -> str:
@@ -67,7 +69,7 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     oracle, dirty = {}, {}
     for p, r in store.records():
         rel = str(p.relative_to(store.root))
-        oracle[rel] = _reads_ground_truth(str(r.key["method"]), r.config)
+        oracle[rel] = _reads_ground_truth(r.key.method, r.config)
         dirty[rel] = _made_dirty(r.provenance)
     out = []
     for (task, dataset), group in sorted(df.groupby(["task", "dataset"], sort=True), key=lambda kv: kv[0]):
@@ -91,7 +93,7 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
         cells.sort(key=lambda c: (sign * c[4], c[0]))
         columns = ("rank", "method", *[f"{m} ({group.loc[group['metric'] == m, 'unit'].iloc[0]})" for m in present],
                    "n", "latency p50 / p95 (ms)", "params / FLOPs", "data", "record")
-        rows = []
+        rows, brief = [], []
         csv_buf = io.StringIO()
         csv_buf.write(",".join(["rank", "method", "preset", "pretrain", "split", "seed", "metric", "value", "ci_low", "ci_high", "n",
                                 "unit", "latency_p50_ms", "latency_p95_ms", "params", "flops", "synthetic",
@@ -114,6 +116,9 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                 data += "; made from uncommitted code"
             link = os.path.relpath(store.root / record, out_dir)
             rows.append((str(rank), label, *metric_cells, str(n), lat, cx, data, f"[json]({link})"))
+            brief.append((str(rank), label, *metric_cells[:1],
+                          *(_fmt(by_metric[m].value, digits) if m in by_metric else "–" for m in present[1:]),
+                          str(n), lat, cx, data))
             for m in present:
                 if m not in by_metric:
                     continue
@@ -124,7 +129,7 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                     r.n, r.unit, _csv_num(first["latency_p50_ms"]), _csv_num(first["latency_p95_ms"]),
                     _csv_num(first["params"]), _csv_num(first["flops"]), str(bool(first["synthetic"])).lower(), link,
                 )) + "\n")
-        out.append(Table(task, dataset, columns, tuple(rows), csv_buf.getvalue()))
+        out.append(Table(task, dataset, columns, tuple(rows), csv_buf.getvalue(), tuple(brief)))
     for task in TASKS:                       # the sections a task asks for beside its tables
         section = task_impl(task).complexity
         cx = None if section is None else _complexity_table(store, out_dir, task, section)
@@ -157,14 +162,14 @@ def _complexity_table(store: Store, out_dir: Path, task: str, section: Complexit
     names, reference = section.paper_names, section.reference
     found: dict[str, tuple[str, str, float, float]] = {}
     for path, rec in store.records():   # sorted: the first record of each method is the one shown
-        if rec.key["task"] != task:
+        if rec.key.task != task:
             continue
         for key, value in rec.complexity.items():
             if key.startswith("params_paper_config@"):
                 size = key.partition("@")[2]
                 flops = rec.complexity.get(f"flops_paper_config@{size}")
                 if flops is not None:
-                    found.setdefault(str(rec.key["method"]), (str(path.relative_to(store.root)), size, value, flops))
+                    found.setdefault(rec.key.method, (str(path.relative_to(store.root)), size, value, flops))
     if not found:
         return None
     claims = {(c.method, c.metric): c.value for c in claims_for(task) if c.metric in ("params", "gflops")}
@@ -185,7 +190,7 @@ def _complexity_table(store: Store, out_dir: Path, task: str, section: Complexit
         rows.append((str(rank), method, f"{params / 1e6:.2f}", f"{flops / 1e9:.2f}", size,
                      _fmt(None if pp is None else pp / 1e6, 2), _fmt(pf, 2), ours, paper, f"[json]({link})"))
         csv.write(",".join((method, size, repr(params), repr(flops), _csv_num(pp), _csv_num(pf), link)) + "\n")
-    return Table(task, "model complexity", columns, tuple(rows), csv.getvalue())
+    return Table(task, "model complexity", columns, tuple(rows), csv.getvalue(), tuple(r[:-1] for r in rows))
 
 
 def _csv_num(x) -> str:
@@ -292,7 +297,7 @@ def build(store: Store, out_dir: Path) -> list[Path]:
         df["method"] = [_variant(m, p, pre, sp, TASKS[t].default_split)
                         for m, p, pre, sp, t in zip(df["method"], df["preset"], df["pretrain"], df["split"], df["task"])]
     label = dict(zip(df["record"], df["method"]))
-    extras = {rec: (str(r.key["task"]), str(r.key["dataset"]), label[rec], dict(r.extras))
+    extras = {rec: (r.key.task, r.key.dataset, label[rec], dict(r.extras))
               for p, r in store.records() if r.extras and (rec := str(p.relative_to(store.root))) in label}
     plots = draw_all(df, out_dir, {t: TASKS[t].primary for t in TASKS}, extras) if not df.empty else {}
     written = []

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -22,7 +22,7 @@ from bench.core.progress import progress_bar
 from bench.datasets.registry import datasets
 from bench.run.store import SCHEMA_VERSION, Store, cell_stem
 from bench.tasks import get_task, task_impl
-from bench.core.types import Episode, Prediction, RunRecord
+from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
 
 __all__ = ["Cell", "CellResult", "LatencyProtocol", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
 
@@ -90,7 +90,7 @@ def _predict(method: Method, episodes: Sequence[Episode], progress) -> list[Pred
 class _Plan:
     """Everything a cell needs before any method code runs."""
 
-    key: dict
+    key: CellKey
     stem: str
     task: str
     impl: object
@@ -101,7 +101,7 @@ class _Plan:
     pretrain: list | None = None  # raw episodes of the pre-training dataset, or None
 
 
-def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], dict]:
+def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], PretrainKey]:
     """The episodes and key entry of ``--pretrain-on DATASET[:SPLIT]``.
 
     Without a split every episode of the dataset is used; with one, the training side of that split (which
@@ -124,9 +124,7 @@ def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], dict]:
         episodes = ds.episodes()
     if not episodes:
         raise ConfigError(f"--pretrain-on {spec}: no training episodes")
-    entry = {"dataset": name, "dataset_revision": ds.revision, "split": split or "all episodes",
-             "synthetic": bool(ds.synthetic)}
-    return episodes, entry
+    return episodes, PretrainKey(name, ds.revision, split or "all episodes", bool(ds.synthetic))
 
 
 def _config(method_cls: type[Method], preset: str | None):
@@ -165,21 +163,19 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
     folds = [(train, test) for train, test in folds if test]
     if not folds:
         raise ConfigError(f"split {split_name!r} of dataset {dataset!r} has no test episodes")
-    key = {
-        "task": task_name, "dataset": dataset, "dataset_revision": ds.revision, "split": split_name,
-        "method": method_cls.name, "method_version": method_cls.version,
-        "config_hash": config_hash(method_cls(config, seed=seed)), "seed": seed, "protocol_hash": impl.protocol_hash(),
-        "inputs_hash": impl.inputs_hash(), "limit": limit,
-        **({"preset": preset} if preset else {}),   # only presets change the key: default configs keep theirs
-    }
-    pre_eps = None
+    pre_eps, entry = None, None
     if pretrain is not None:
         pre_eps, entry = _pretrain_plan(pretrain, dataset)   # --data-root is the tested set's
         if any(train for train, _ in folds) and not method_cls.fine_tunes:
-            raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry['dataset']} "
+            raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry.dataset} "
                               f"would be discarded by the training folds of split {split_name!r}; pick a split "
                               f"with no training side or a method that fine-tunes")
-        key["pretrain"] = entry
+    key = CellKey(task=task_name, dataset=dataset, dataset_revision=ds.revision, split=split_name,
+                  method=method_cls.name, method_version=method_cls.version,
+                  config_hash=config_hash(method_cls(config, seed=seed)), seed=seed,
+                  protocol_hash=impl.protocol_hash(), inputs_hash=impl.inputs_hash(), limit=limit,
+                  preset=preset or None,   # only presets change the key: default configs keep theirs
+                  pretrain=entry)
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed, preset=preset, limit=limit,
                      pretrain=pretrain)
     return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps)
@@ -266,20 +262,12 @@ def _prepared_pretrain(plan: _Plan, seed: int) -> list[Episode] | None:
 def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
     """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
     k = record.key
-    plan = _plan(str(k["method"]), str(k["dataset"]), str(k["task"]), str(k["split"]), int(k["seed"]),
-                 k.get("limit"), data_root, k.get("preset"), _pretrain_spec(k))  # type: ignore[arg-type]
-    if plan.key["dataset_revision"] != k["dataset_revision"]:
-        raise ConfigError(f"{where}dataset {k['dataset']} is at revision {plan.key['dataset_revision']}, the run "
-                          f"was made on {k['dataset_revision']}; re-run the cell instead")
-    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, int(k["seed"]))]
-
-
-def _pretrain_spec(key) -> str | None:
-    """``--pretrain-on`` of a stored key."""
-    pre = key.get("pretrain")
-    if not pre:
-        return None
-    return pre["dataset"] + ("" if pre["split"] == "all episodes" else f":{pre['split']}")
+    plan = _plan(k.method, k.dataset, k.task, k.split, k.seed, k.limit, data_root, k.preset,
+                 k.pretrain.spec if k.pretrain else None)
+    if plan.key.dataset_revision != k.dataset_revision:
+        raise ConfigError(f"{where}dataset {k.dataset} is at revision {plan.key.dataset_revision}, the run "
+                          f"was made on {k.dataset_revision}; re-run the cell instead")
+    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, k.seed)]
 
 
 def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
@@ -299,21 +287,19 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
         raise ConfigError(f"no record {record_path} in store {store.root}")
     k = old.key
     plan, episodes = _replan(old, data_root, f"{record_path}: ")
-    if plan.key["inputs_hash"] != k.get("inputs_hash"):
+    if plan.key.inputs_hash != k.inputs_hash:
         raise ConfigError(f"{record_path}: the task's inputs changed since this run (inputs hash "
-                          f"{k.get('inputs_hash')} -> {plan.key['inputs_hash']}); re-run the cell instead")
+                          f"{k.inputs_hash} -> {plan.key.inputs_hash}); re-run the cell instead")
     preds = store.load_predictions(old)
     if [p.episode_id for p in preds] != [e.id for e in episodes]:
         raise ConfigError(f"{record_path}: stored predictions are for other episodes than the task prepares")
-    metrics = plan.impl.score(episodes, preds, int(k["seed"]))
+    metrics = plan.impl.score(episodes, preds, k.seed)
     extras = plan.impl.extras(episodes, preds)
-    key = {**k, "protocol_hash": plan.key["protocol_hash"]}
-    if tuple(metrics) == tuple(old.metrics) and key == dict(k):
+    key = replace(k, protocol_hash=plan.key.protocol_hash)
+    if tuple(metrics) == tuple(old.metrics) and key == k:
         return CellResult(old, record_path, skipped=True)  # nothing changed
-    provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k["protocol_hash"],
+    provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k.protocol_hash,
                   "inference_provenance": dict(old.provenance)}
-    from dataclasses import replace
-
     record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance, extras=extras)
     with store.lock(plan.stem):
         path = store.write_record(plan.stem, record)

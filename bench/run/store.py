@@ -28,7 +28,7 @@ import numpy as np
 
 from bench.core import safe_io
 from bench.core.errors import StoreError
-from bench.core.types import LatencyStats, MetricValue, Prediction, RunRecord
+from bench.core.types import CellKey, LatencyStats, MetricValue, Prediction, RunRecord
 from bench.core.files import atomic_write_bytes
 from bench.core.hashing import bytes_hash
 from bench.core.paths import LEADERBOARDS
@@ -87,7 +87,8 @@ def cell_stem(task: str, dataset: str, split: str, method: str, seed: int, *, pr
 
 
 def record_to_json(record: RunRecord) -> str:
-    return json.dumps(asdict(record), indent=2, sort_keys=True, allow_nan=False) + "\n"
+    raw = {**asdict(record), "key": record.key.as_dict()}
+    return json.dumps(raw, indent=2, sort_keys=True, allow_nan=False) + "\n"
 
 
 _STORE_ERROR = safe_io.file_error(StoreError)
@@ -110,11 +111,6 @@ def _validate(raw: dict, path: Path) -> None:
     for field in ("config", "complexity", "extras", "latency"):
         if raw.get(field) is not None and not isinstance(raw[field], dict):
             raise bad(field, "an object", raw[field])
-    for field in ("task", "dataset", "split", "method", "dataset_revision"):
-        if not isinstance(raw["key"].get(field), str):
-            raise bad(f"key.{field}", "a string", raw["key"].get(field))
-    if isinstance(raw["key"].get("seed"), bool) or not isinstance(raw["key"].get("seed"), int):
-        raise bad("key.seed", "an integer", raw["key"].get("seed"))
     for field in ("path", "sha256"):
         if not isinstance(raw["predictions"].get(field), str):
             raise bad(f"predictions.{field}", "a string", raw["predictions"].get(field))
@@ -159,10 +155,14 @@ def record_from_json(text: str | bytes, path: Path) -> RunRecord:
         raise StoreError(f"{path}: expected schema_version {SCHEMA_VERSION}, found {raw.get('schema_version')!r}")
     _validate(raw, path)
     try:
+        key = CellKey.from_dict(raw["key"])
+    except ValueError as exc:
+        raise StoreError(f"{path}: {exc}") from None
+    try:
         metrics = tuple(MetricValue(**m) for m in raw["metrics"])
         latency = LatencyStats(**raw["latency"]) if raw.get("latency") else None
         return RunRecord(
-            schema_version=raw["schema_version"], key=raw["key"], metrics=metrics, latency=latency,
+            schema_version=raw["schema_version"], key=key, metrics=metrics, latency=latency,
             complexity=raw.get("complexity", {}), provenance=raw["provenance"], predictions=raw["predictions"],
             config=raw.get("config", {}), synthetic=bool(raw["synthetic"]), n_episodes=int(raw["n_episodes"]),
             extras=raw.get("extras", {}),
@@ -254,13 +254,13 @@ class Store:
             return None
         return record_from_json(_text(path), path)
 
-    def matches(self, stem: str, key: Mapping[str, object]) -> bool:
+    def matches(self, stem: str, key: CellKey) -> bool:
         """True when the stored record for ``stem`` has exactly this key (so the cell need not run again)."""
         try:
             rec = self.get(stem)
         except StoreError:
             return False  # unreadable: run again and replace it
-        return rec is not None and dict(rec.key) == dict(key)
+        return rec is not None and rec.key == key
 
     def write_predictions(self, stem: str, predictions: Iterable[Prediction]) -> dict[str, str]:
         """Write a run's predictions beside (never over) the stored record's; ``{"path", "sha256"}``."""
@@ -319,16 +319,16 @@ class Store:
             k = rec.key
             for m in rec.metrics:
                 rows.append({
-                    "record": str(path.relative_to(self.root)), "task": k["task"], "dataset": k["dataset"],
-                    "dataset_revision": k["dataset_revision"], "split": k["split"], "method": k["method"],
-                    "method_version": k["method_version"], "seed": k["seed"], "synthetic": rec.synthetic,
+                    "record": str(path.relative_to(self.root)), "task": k.task, "dataset": k.dataset,
+                    "dataset_revision": k.dataset_revision, "split": k.split, "method": k.method,
+                    "method_version": k.method_version, "seed": k.seed, "synthetic": rec.synthetic,
                     "metric": m.name, "value": m.value, "ci_low": m.ci_low, "ci_high": m.ci_high, "n": m.n,
                     "direction": m.direction, "unit": m.unit,
                     "latency_p50_ms": rec.latency.p50_ms if rec.latency else None,
                     "latency_p95_ms": rec.latency.p95_ms if rec.latency else None,
                     "params": rec.complexity.get("params"), "flops": rec.complexity.get("flops"),
-                    "preset": k.get("preset") or "", "pretrain": (k.get("pretrain") or {}).get("dataset", ""),
-                    "pretrain_synthetic": bool((k.get("pretrain") or {}).get("synthetic", False)),
+                    "preset": k.preset or "", "pretrain": k.pretrain.dataset if k.pretrain else "",
+                    "pretrain_synthetic": bool(k.pretrain and k.pretrain.synthetic),
                 })
         columns = ["record", "task", "dataset", "dataset_revision", "split", "method", "method_version", "seed",
                    "synthetic", "metric", "value", "ci_low", "ci_high", "n", "direction", "unit",

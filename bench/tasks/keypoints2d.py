@@ -146,6 +146,32 @@ def _per_slot(meta: Any, key: str, t_n: int, p_n: int) -> np.ndarray | None:
     return None
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class _Scores:
+    """One evaluation of a set of units: the ten COCO numbers (None for a layout without OKS sigmas) and the
+    ratio metrics, with their bootstrap resamples (None when not resampled)."""
+
+    n: int                                          # scoring units (images or videos)
+    ratio: dict[str, Any]                           # pckh@0.5, kp_accuracy, kp_recall, kp_f
+    oks: np.ndarray | None = None                   # (10,) COCO stats, -1 undefined
+    oks_draws: np.ndarray | None = None             # (R, 10), NaN where undefined
+    ratio_draws: dict[str, Any] | None = None
+    tables: dict[str, Any] = field(default_factory=dict)    # per-joint tables (conditions only)
+    sums: dict[str, np.ndarray] | None = None       # per-unit counts the ratios pool (conditions only)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Evaluation:
+    """Everything :meth:`Keypoints2DTask.score` and :meth:`~Keypoints2DTask.extras` report from."""
+
+    ids: list[str]                                  # scored source episodes, in order
+    first: Episode                                  # the first of them (its layout is every one's)
+    conditions: dict[str, _Scores]                  # "none" (clean) and each perturbation
+    use_area: bool                                  # OKS scale from the annotated areas
+    head_sources: list[str]                         # where the PCKh head sizes came from
+    tempo: dict[str, _Scores]                       # the clean condition per tempo, where there are several
+
+
 @dataclass(eq=False)
 class _Unit:
     """One episode's scoring arrays (its scored frames only): GT and detections for OKS, persons for PCK."""
@@ -454,81 +480,78 @@ class Keypoints2DTask(TaskBase):
         clean_units = conds["none"]
         use_area = bool(all(np.isfinite(u.gt_area).all() for u in clean_units))
         sigmas = None if sk.sigmas is None else np.asarray(sk.sigmas)
-        out: dict[str, dict[str, Any]] = {}
+
+        def oks(units: list[_Unit], idx: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+            """The ten COCO numbers over ``idx`` and, resampling, over each row of ``rows``."""
+            if sigmas is None:
+                return None, None
+            stats = self._oks(units, idx, sigmas, use_area)
+            if not resample:
+                return stats, None
+            # -1 (no GT in an area range of that resample) is undefined, not a value
+            st = np.stack([self._oks(units, row, sigmas, use_area) for row in rows])
+            return stats, np.where(st > -1, st, np.nan)
+
+        out: dict[str, _Scores] = {}
         for c, units in conds.items():
-            r: dict[str, Any] = {}
-            if sigmas is not None:
-                r["oks"] = self._oks(units, full, sigmas, use_area)
-                if resample:
-                    # -1 (no GT in an area range of that resample) is undefined, not a value
-                    st = np.stack([self._oks(units, row, sigmas, use_area) for row in oks_draws])
-                    r["oks_draws"] = np.where(st > -1, st, np.nan)
             sums, tables = self._ratios(units, sk.name == "mpii16")
-            r["ratio"] = self._ratio_values(sums, full)
-            if resample:
-                r["ratio_draws"] = self._ratio_values(sums, draws)
-            r["tables"] = tables
-            r["sums"] = sums
-            out[c] = r
+            stats, stats_draws = oks(units, full, oks_draws)
+            out[c] = _Scores(n_u, self._ratio_values(sums, full), stats, stats_draws,
+                             self._ratio_values(sums, draws) if resample else None, tables, sums)
         groups = {}
-        clean = out["none"]
+        clean_sums = out["none"].sums
         for g, idx in _tempo_groups(clean_eps).items():
             # the clean condition over the subset only: a COCO evaluation over that tempo's images, the ratios
             # pooled over its episodes; resamples drawn within the subset (seeded by the group's name)
             rng = np.random.default_rng([seed & 0xFFFFFFFF, zlib.crc32(f"tempo={g}".encode())])
             g_draws = idx[rng.integers(0, len(idx), size=(p.bootstrap_resamples, len(idx)))]
             g_oks_draws = idx[rng.integers(0, len(idx), size=(p.oks_bootstrap_resamples, len(idx)))]
-            r = {"n": len(idx), "ratio": self._ratio_values(clean["sums"], idx)}
-            if sigmas is not None:
-                r["oks"] = self._oks(clean_units, idx, sigmas, use_area)
-                if resample:
-                    st = np.stack([self._oks(clean_units, row, sigmas, use_area) for row in g_oks_draws])
-                    r["oks_draws"] = np.where(st > -1, st, np.nan)
-            if resample:
-                r["ratio_draws"] = self._ratio_values(clean["sums"], g_draws)
-            groups[g] = r
+            stats, stats_draws = oks(clean_units, idx, g_oks_draws)
+            groups[g] = _Scores(len(idx), self._ratio_values(clean_sums, idx), stats, stats_draws,
+                                self._ratio_values(clean_sums, g_draws) if resample else None)
         head_src = sorted({u.head_source for u in clean_units if u.head_source})
-        return ids, first, out, use_area, head_src, groups
+        return _Evaluation(ids, first, out, use_area, head_src, groups)
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
-        ids, first, res, use_area, head_src, groups = self._evaluate(episodes, predictions, seed)
+        ev = self._evaluate(episodes, predictions, seed)
+        ids, first, res, head_src, groups = ev.ids, ev.first, ev.conditions, ev.head_sources, ev.tempo
         p = self.protocol
         n = len(ids)
         unit = "image" if all(ep.fps == 0 for ep in episodes if ep.id in set(ids)) else "video"  # fps 0: stills
         boxes = "top-down, ground-truth person boxes (MMPose log setting; detector boxes score lower)"
-        oks_scale = ("OKS scale = annotated segment area" if use_area
+        oks_scale = ("OKS scale = annotated segment area" if ev.use_area
                      else "OKS scale = 0.53 x GT box w x h (xtcocotools use_area=False: the set has no area)")
 
-        def clean_values(r: dict[str, Any]) -> dict[str, tuple[float, np.ndarray, str]]:
+        def clean_values(r: _Scores) -> dict[str, tuple[float, np.ndarray, str]]:
             """The clean-condition metrics of one evaluation ``r`` (all scored episodes, or one group's)."""
             v: dict[str, tuple[float, np.ndarray, str]] = {}
-            if "oks" in r:
+            if r.oks is not None:
                 for i, f in enumerate(_OKS_FIELDS):
-                    if r["oks"][i] > -1:
-                        v[f"oks_{f.lower()}"] = (r["oks"][i], r["oks_draws"][:, i],
+                    if r.oks[i] > -1:
+                        v[f"oks_{f.lower()}"] = (r.oks[i], r.oks_draws[:, i],
                                                  f"{_SPECS[f'oks_{f.lower()}'].description}; {oks_scale}; {boxes}")
-            if np.isfinite(r["ratio"]["pckh@0.5"]):
-                v["pckh@0.5"] = (r["ratio"]["pckh@0.5"], r["ratio_draws"]["pckh@0.5"],
+            if np.isfinite(r.ratio["pckh@0.5"]):
+                v["pckh@0.5"] = (r.ratio["pckh@0.5"], r.ratio_draws["pckh@0.5"],
                                  f"PCKh@0.5 (d < 0.5, MMPose), head size from {' and '.join(head_src)}; "
                                  + ("MPII mean without pelvis/thorax" if first.skeleton.name == "mpii16"
                                     else "all joints") + f"; count-weighted; {boxes}")
             for name in ("kp_accuracy", "kp_recall", "kp_f"):
-                if np.isfinite(r["ratio"][name]):
+                if np.isfinite(r.ratio[name]):
                     what = (f"PCK threshold {p.pck_thr:g} x GT box longer side (strict <), keypoint score >= "
                             f"{p.kp_score_thr:g} emitted; pooled over labelled joints; {boxes}")
-                    v[name] = (r["ratio"][name], r["ratio_draws"][name], what)
+                    v[name] = (r.ratio[name], r.ratio_draws[name], what)
             return v
 
         clean = res["none"]
         values = clean_values(clean)
         counts = dict.fromkeys(values, n)
         for g, r in groups.items():
-            subset = (f"tempo subset: the {r['n']} of {n} {unit}s with labels['tempo'] == {g!r} (metric computed "
+            subset = (f"tempo subset: the {r.n} of {n} {unit}s with labels['tempo'] == {g!r} (metric computed "
                       f"over that subset only; resampled within it)")
             for name, (value, stats, proto) in clean_values(r).items():
                 if name in GROUP_METRICS:
                     values[f"{name}[{g}]"] = (value, stats, f"{proto}; {subset}")
-                    counts[f"{name}[{g}]"] = r["n"]
+                    counts[f"{name}[{g}]"] = r.n
         for kind in p.perturbations:
             if kind not in res:
                 continue
@@ -538,13 +561,12 @@ class Keypoints2DTask(TaskBase):
                     f"occlusion, solid patches {p.occlusion.size_frac:g} x box side over {p.occlusion.joint_frac:g} "
                     "of each person's labelled joints")
             if "oks_ap" in values:
-                values[f"oks_ap_{kind}_drop"] = (clean["oks"][0] - pr["oks"][0],
-                                                 clean["oks_draws"][:, 0] - pr["oks_draws"][:, 0],
+                values[f"oks_ap_{kind}_drop"] = (clean.oks[0] - pr.oks[0], clean.oks_draws[:, 0] - pr.oks_draws[:, 0],
                                                  f"{what}; paired resamples; {boxes}")
                 counts[f"oks_ap_{kind}_drop"] = n
             if "pckh@0.5" in values:
-                values[f"pckh_{kind}_drop"] = (clean["ratio"]["pckh@0.5"] - pr["ratio"]["pckh@0.5"],
-                                               clean["ratio_draws"]["pckh@0.5"] - pr["ratio_draws"]["pckh@0.5"],
+                values[f"pckh_{kind}_drop"] = (clean.ratio["pckh@0.5"] - pr.ratio["pckh@0.5"],
+                                               clean.ratio_draws["pckh@0.5"] - pr.ratio_draws["pckh@0.5"],
                                                f"{what}; paired resamples; {boxes}")
                 counts[f"pckh_{kind}_drop"] = n
         out = []
@@ -566,16 +588,17 @@ class Keypoints2DTask(TaskBase):
     def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
         """Per condition: the ten COCO numbers (-1 undefined), per-joint PCKh, the ratio metrics; the same clean
         numbers per tempo where the episodes have several; the protocol."""
-        _, first, res, use_area, head_src, groups = self._evaluate(episodes, predictions, 0, resample=False)
+        ev = self._evaluate(episodes, predictions, 0, resample=False)
         conditions = {}
-        for c, r in res.items():
-            entry: dict[str, Any] = {k: v for k, v in r["ratio"].items()}
-            if "oks" in r:
-                entry["oks"] = dict(zip(_OKS_FIELDS, r["oks"]))
-            entry.update(r["tables"])
+        for c, r in ev.conditions.items():
+            entry: dict[str, Any] = dict(r.ratio)
+            if r.oks is not None:
+                entry["oks"] = dict(zip(_OKS_FIELDS, r.oks))
+            entry.update(r.tables)
             conditions["clean" if c == "none" else c] = entry
-        tempo = {g: {"n": r["n"], **r["ratio"], **({"oks": dict(zip(_OKS_FIELDS, r["oks"]))} if "oks" in r else {})}
-                 for g, r in groups.items()}
+        tempo = {g: {"n": r.n, **r.ratio, **({"oks": dict(zip(_OKS_FIELDS, r.oks))} if r.oks is not None else {})}
+                 for g, r in ev.tempo.items()}
+        first = ev.first
         return _json_safe({"layout": first.skeleton.name, "joints": list(first.skeleton.joints),
-                           "oks_use_area": use_area, "head_size": head_src, "conditions": conditions,
+                           "oks_use_area": ev.use_area, "head_size": ev.head_sources, "conditions": conditions,
                            **({"clean_by_tempo": tempo} if tempo else {}), "protocol": asdict(self.protocol)})

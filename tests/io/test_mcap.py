@@ -14,7 +14,7 @@ from bench.io.mcap_io import (SKELETON_MSGDEF, SKELETON_TYPE, read_mcap,  # noqa
                               topic_prefixes, write_episodes_mcap)
 from bench.run.store import SCHEMA_VERSION, Store  # noqa: E402
 from bench.geometry.skeletons import COCO17, UNITY18  # noqa: E402
-from bench.core.types import Episode, Prediction, RunRecord, Stream  # noqa: E402
+from bench.core.types import CellKey, Episode, Prediction, RunRecord, Stream  # noqa: E402
 
 
 def _fusion_episode(rng, eid="walk_01@400ms", t=8):
@@ -145,8 +145,8 @@ def test_errors(tmp_path):
 
 def _record(store, stem, preds):
     ref = store.write_predictions(stem, preds)
-    key = {"task": "fusion", "dataset": "dlsam", "dataset_revision": "abc", "split": "dlsam-1-2",
-           "method": "ekf", "method_version": "1", "config_hash": "x", "seed": 0, "protocol_hash": "y", "limit": None}
+    key = CellKey(task="fusion", dataset="dlsam", dataset_revision="abc", split="dlsam-1-2", method="ekf",
+                  method_version="1", config_hash="x", seed=0, protocol_hash="y", inputs_hash="z")
     rec = RunRecord(schema_version=SCHEMA_VERSION, key=key, metrics=(), latency=None, complexity={},
                     provenance={}, predictions=ref, config={}, synthetic=True, n_episodes=len(preds))
     return store.write_record(stem, rec)

@@ -11,10 +11,10 @@ import sys
 import numpy as np
 import pytest
 
-from bench.methods.blazepose import BlazePose, BlazePoseConfig, crop_square, to_layout
+from bench.methods.blazepose import BlazePose, BlazePoseConfig, crop_square
 from bench.core.errors import ConfigError
 from bench.datasets.registry import datasets
-from bench.geometry.skeletons import COCO17, MPII16, POSETRACK17
+from bench.geometry.skeletons import COCO17, MPII16, POSETRACK17, coco17_to_layout
 from bench.tasks.keypoints2d import Keypoints2DProtocol, Keypoints2DTask
 from bench.core.types import Episode
 
@@ -52,13 +52,13 @@ def test_missing_mediapipe_names_the_extra(monkeypatch):
 
 def test_layout_maps_leave_joints_without_a_coco_counterpart_nan():
     coco = np.arange(17 * 3, dtype=float).reshape(17, 3)
-    mpii = to_layout(coco, MPII16)
+    mpii = coco17_to_layout(coco, MPII16)
     assert np.isnan(mpii[[6, 7, 8, 9], :2]).all() and (mpii[[6, 7, 8, 9], 2] == 0).all()
     assert np.array_equal(mpii[MPII16.index("l_shoulder")], coco[COCO17.index("left_shoulder")])
     assert np.array_equal(mpii[MPII16.index("r_ankle")], coco[COCO17.index("right_ankle")])
-    pt = to_layout(coco, POSETRACK17)
+    pt = coco17_to_layout(coco, POSETRACK17)
     assert np.isnan(pt[[1, 2], :2]).all() and np.array_equal(pt[0], coco[0]) and np.array_equal(pt[5:], coco[5:])
-    assert np.array_equal(to_layout(coco, COCO17), coco)
+    assert np.array_equal(coco17_to_layout(coco, COCO17), coco)
 
 
 def test_crop_square_maps_crop_coordinates_back_to_the_image():
