@@ -1,5 +1,6 @@
 """End to end through the real console script on the shipped data."""
 
+import json
 import os
 import subprocess
 import sys
@@ -30,9 +31,19 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path):
         (("run", "ekf", "aistpp", "--split", "nope"), "has no split 'nope'"),
         (("run", "ekf", "aistpp", "--data-root", str(tmp_path / "none")), "not found"),
         (("data", "info", "aistpp", "--root", str(tmp_path)), "expected a keypoints3d/ folder"),
+        # a method and a dataset with no task in common: said up front, with both sides' tasks
+        (("run", "ekf", "coco"), "ekf is a fusion method; coco has keypoints2d: no task in common"),
+        (("run", "angles-raw", "coco", "--task", "joint-angles"), "dataset 'coco' does not serve task 'joint-angles'"),
+        # "did you mean" for every named choice: suites, presets, splits, simulators, commands and options
+        (("suite", "smoek"), "unknown suite 'smoek'; did you mean 'smoke'?"),
+        (("run", "pose-tracker", "posetrack18", "--preset", "blazepos"), "did you mean 'blazepose'?"),
+        (("run", "ekf", "aistpp", "--split", "al"), "did you mean 'all'?"),
+        (("data", "synth", "kardd", "--out", str(tmp_path / "x")), "did you mean 'kard'?"),
+        (("leaderbord",), "did you mean 'leaderboard'?"),
+        (("ls", "metric"), "did you mean 'metrics'?"),
     ]
     for args, message in cases:
-        out = _bench(*args, "--store", str(tmp_path / "s")) if args[0] == "run" else _bench(*args)
+        out = _bench(*args, "--store", str(tmp_path / "s")) if args[0] in ("run", "suite") else _bench(*args)
         assert out.returncode == 2, (args, out.stdout, out.stderr)
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], (args, out.stderr)
@@ -91,3 +102,26 @@ def test_bench_export_mcap_writes_predictions_beside_ground_truth(tmp_path):
     assert rec.episodes[0].joints3d.shape == (360, 17, 3)
     missing = _bench("export", "mcap", "--run", "nope", "--store", str(store))
     assert missing.returncode == 2 and "no run record" in missing.stderr
+
+
+def test_json_output_for_scripts(tmp_path):
+    """`--json` on run, compare, regress, ls and data info: one JSON document on stdout, same exit codes."""
+    store = tmp_path / "s"
+    run = _bench("run", "ekf", "aistpp", "--store", str(store), "--json")
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(run.stdout)
+    assert doc["key"]["method"] == "ekf" and doc["skipped"] is False and Path(doc["record"]).is_file()
+    assert {m["name"] for m in doc["metrics"]} >= {"mpjpe@100ms", "mpjpe@400ms"}
+    record = doc["record"]
+    check = json.loads(_bench("compare", record, record, "--check", "--json").stdout)
+    assert check["reproduced"] is True and check["cells"][0]["status"] == "identical"
+    diffs = json.loads(_bench("compare", record, record, "--json").stdout)
+    assert diffs and all(d["delta"] == 0 for d in diffs)
+    gate = _bench("regress", "--store", str(store), "--json")
+    assert json.loads(gate.stdout)["passed"] is (gate.returncode == 0)
+    tasks = json.loads(_bench("ls", "tasks", "--json").stdout)
+    assert {t["task"] for t in tasks} == {"keypoints2d", "tracking", "fusion", "joint-angles", "action"}
+    methods = json.loads(_bench("ls", "methods", "--json").stdout)
+    assert {"ekf", "blazepose"} <= {m["name"] for m in methods}
+    info = json.loads(_bench("data", "info", "aistpp", "--json").stdout)
+    assert info["name"] == "aistpp" and info["episodes"] == 1 and "all" in info["splits"]

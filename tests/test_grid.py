@@ -57,6 +57,16 @@ def test_ray_executor_gives_the_same_records(tmp_path, monkeypatch):
     assert _values(seq) == _values(distributed)
 
 
+def test_ray_without_an_address_starts_its_own_cluster_whatever_ray_state_is_left(tmp_path, monkeypatch):
+    """Another Ray user's cluster address in the environment (here one nobody listens on) is not joined: a grid
+    without --address starts a private local cluster."""
+    pytest.importorskip("ray")
+    monkeypatch.setenv("RAY_TMPDIR", "/tmp")
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:9")
+    outcomes = run_grid(expand(["hold-last"], ["aistpp"]), store=Store(tmp_path / "s"), executor="ray", workers=1)
+    assert [o.status for o in outcomes] == ["ran"]
+
+
 def test_keep_going_records_failures_and_continues(tmp_path):
     cells = expand(["hold-last"], ["aistpp"], split="nope") + expand(["ekf"], ["aistpp"])
     store = Store(tmp_path / "s")
@@ -171,3 +181,27 @@ def test_rescore_cli_reports_every_record_and_goes_on_past_a_refusal(tmp_path, c
     assert "refused" in out and "was made on 000000000000" in out and "1 unchanged, 0 rescored, 1 refused" in out
     assert main(["rescore", "nope.json", "--store", str(store.root)]) == 2
     assert "no record nope" in capsys.readouterr().err
+
+
+def test_grid_leaves_out_pairs_with_no_task_in_common_and_lists_them(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "bench.cli", "grid", "--methods", "hold-last,ekf",
+                          "--datasets", "aistpp,coco", "--store", str(tmp_path / "s")],
+                         capture_output=True, text=True, timeout=600, env={**os.environ, "COLUMNS": "200"})
+    assert out.returncode == 0, out.stderr
+    for method in ("hold-last", "ekf"):
+        assert f"left out {method} x coco: {method} is a fusion method; coco has keypoints2d" in out.stdout
+    assert "2 method x dataset pair(s) left out" in out.stdout and "2 ran, 0 skipped (already stored), 0 failed" in out.stdout
+    records = sorted(p.name for p in (tmp_path / "s" / "records").glob("*.json"))
+    assert records == ["fusion__aistpp__all__ekf__seed0.json", "fusion__aistpp__all__hold-last__seed0.json"]
+
+
+def test_every_suite_cell_fits_and_every_dataset_declares_real_tasks():
+    from bench.datasets.registry import datasets
+    from bench.run.runner import fits
+    from bench.run.suites import SUITES
+    from bench.tasks import TASKS
+
+    for name in datasets:
+        served = datasets.get(name).tasks
+        assert served is None or (served and set(served) <= set(TASKS)), name
+    assert all(fits(c) is None for cells in SUITES.values() for c in cells)

@@ -28,7 +28,7 @@ import argparse
 import sys
 
 from bench.cli import common, compare, data, export, ls, report, run, score, sweep
-from bench.core.errors import BenchError
+from bench.core.errors import BenchError, did_you_mean
 from bench.run.plugins import load_plugins
 
 __all__ = ["main"]
@@ -43,6 +43,12 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 - argparse API
         print(f"error: {self.prog}: {message} (see `{self.prog} --help`)", file=sys.stderr)
         raise SystemExit(2)
+
+    def _check_value(self, action, value):  # argparse's hook for choices: add "did you mean"
+        if action.choices is not None and value not in action.choices:
+            choices = ", ".join(map(str, action.choices))
+            raise argparse.ArgumentError(action, f"invalid choice: {value!r}{did_you_mean(str(value), action.choices)} "
+                                                 f"(choose from {choices})")
 
 
 def _parser() -> argparse.ArgumentParser:

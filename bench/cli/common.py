@@ -61,3 +61,38 @@ def check_store_path(text: str | None) -> str | None:
     if text is not None and not text.strip():
         raise ConfigError("--store expects a folder path, got an empty string")
     return text
+
+
+def record_store(paths, store: str | None) -> str | None:
+    """The store to read record files from: the folder above their ``records/`` (one store for all of them),
+    else ``--store``. A record file of another store than the ``--store`` given is an error."""
+    owners = {Path(p).resolve().parent.parent for p in paths
+              if Path(p).is_file() and Path(p).resolve().parent.name == "records"}
+    if len(owners) > 1:
+        raise ConfigError(f"the records given are in {len(owners)} stores ({', '.join(map(str, sorted(owners)))}); "
+                          "give the records of one store at a time")
+    if not owners:
+        return store
+    own = owners.pop()
+    if store is not None and Path(store).resolve() != own:
+        raise ConfigError(f"{paths[0]} is a record of the store {own}, not of --store {store}; drop --store or give "
+                          "cell names")
+    return str(own)
+
+
+def print_json(obj: object) -> None:
+    """``--json``: one JSON document on stdout, for scripts (paths and other objects as strings)."""
+    import json
+    import sys
+    from dataclasses import asdict, is_dataclass
+
+    def plain(o):
+        if is_dataclass(o) and not isinstance(o, type):
+            return asdict(o)
+        return str(o)
+
+    sys.stdout.write(json.dumps(obj, indent=2, sort_keys=True, default=plain, allow_nan=False) + "\n")
+
+
+def json_flag(parser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON document instead of tables (for scripts)")

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
-from bench.cli.common import escape, new_console
+from bench.cli.common import escape, json_flag, new_console, print_json
 
 
 def _cmd_compare(args) -> int:
@@ -15,6 +16,10 @@ def _cmd_compare(args) -> int:
     if args.check:
         console = new_console()
         checks = check_paths(Path(args.a), Path(args.b))
+        if args.json:
+            ok = all(c.ok for c in checks)
+            print_json({"reproduced": ok, "cells": [{**asdict(c), "ok": c.ok} for c in checks]})
+            return 0 if ok else 1
         colour = {"identical": "green", "within tolerance": "green", "differs": "bold red", "other key": "yellow",
                   "missing": "yellow"}
         for c in checks:
@@ -25,6 +30,9 @@ def _cmd_compare(args) -> int:
         console.print(f"{len(checks) - len(bad)} of {len(checks)} cells of {args.b} reproduce {args.a}", soft_wrap=True)
         return 1 if bad else 0
     diffs = compare_paths(Path(args.a), Path(args.b))
+    if args.json:
+        print_json(diffs)
+        return 0
     table = Table("cell", "metric", "A", "B", "B - A", "better", "95% CIs", title=f"A = {args.a}   B = {args.b}")
     for d in diffs:
         fmt = (lambda v: "–" if v is None else f"{v:.4g}")
@@ -69,6 +77,7 @@ def add_parsers(sub) -> None:
     cmp_.add_argument("b", help="a record JSON or a store folder")
     cmp_.add_argument("--check", action="store_true",
                       help="one line per cell of B: does it reproduce A within tolerance (exit 1 if not)")
+    json_flag(cmp_)
     cmp_.set_defaults(fn=_cmd_compare)
 
     lc = sub.add_parser("latency-check", help="compare pytest-benchmark medians with the stored latency run")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bench.cli.common import escape, new_console, rel_path, seed_arg
+from bench.cli.common import escape, json_flag, new_console, print_json, rel_path, seed_arg
 from bench.core.errors import ConfigError
 
 
@@ -14,6 +14,9 @@ def _cmd_info(args) -> int:
     from bench.datasets.registry import datasets
 
     info = datasets.get(args.name)(root=args.root).info()
+    if args.json:
+        print_json(info)
+        return 0
     table = Table("field", "value", title=f"dataset {info.name}")
     for field in ("root", "revision", "episodes", "subjects", "classes", "frames", "fps", "synthetic", "splits"):
         value = getattr(info, field)
@@ -66,6 +69,7 @@ def add_parsers(sub) -> None:
     info.add_argument("name")
     info.add_argument("--root", "--data-root", dest="root", default=None,
                       help="the dataset's folder (default: --data-root's rule: $BENCH_DATA/NAME, else the sample)")
+    json_flag(info)
     info.set_defaults(fn=_cmd_info)
     ver = dsub.add_parser("verify", help="check simulated sets against datasets/synthetic/revisions.json")
     ver.add_argument("names", nargs="*", metavar="NAME", help="registered *-sim sets (default: all)")

@@ -1,46 +1,56 @@
-"""`bench export mcap|lerobot`: a stored run or a dataset in another tool's format."""
+"""`bench export mcap|coco-results|lerobot`: a stored run or a dataset in another tool's format."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from bench.cli.common import new_console, rel_path
+from bench.cli.common import new_console, record_store, rel_path
 from bench.core.errors import ConfigError
 
 
-def _load_record(store, run: str):
+def _load_record(args):
+    """``(store, record path, record)`` of ``--run``: a record file (read against its own store) or a cell name in
+    ``--store``."""
     from bench.core.errors import StoreError
-    from bench.run.store import read_record
+    from bench.run.store import Store, read_record
 
-    path = Path(run)
+    store = Store(record_store([args.run], args.store))
+    path = Path(args.run)
     if not path.is_file():
-        path = store.records_dir / (run if run.endswith(".json") else f"{run}.json")
-    if not path.is_file():
-        raise StoreError(f"no run record {run!r} (give a record file or a cell name from {store.records_dir})")
-    return path, read_record(path)
+        path = store.records_dir / (args.run if args.run.endswith(".json") else f"{args.run}.json")
+        if not path.is_file():
+            raise StoreError(f"no run record {args.run!r} (give a record file, or a cell name from "
+                             f"{store.records_dir})")
+    return store, path, read_record(path)
 
 
 def _cmd_export(args) -> int:
     from bench.run.store import Store
     from bench.run.runner import prepared_episodes
 
-    store = Store(args.store)
     console = new_console()
-    if args.format == "mcap":
-        from bench.report.export import export_run_mcap
+    if args.format in ("mcap", "coco-results"):
+        from bench.report.export import export_coco_results, export_run_mcap
 
         if not args.run:
-            raise ConfigError("bench export mcap needs --run RECORD (a stored run to write beside its ground truth)")
-        path, record = _load_record(store, args.run)
-        out = Path(args.out or f"{path.stem}.mcap")
-        written = export_run_mcap(store, path, out, episodes=prepared_episodes(record, data_root=args.data_root))
-        console.print(f"wrote {rel_path(Path(written))} (open it in Foxglove)")
+            raise ConfigError(f"bench export {args.format} needs --run RECORD (a stored run)")
+        store, path, record = _load_record(args)
+        episodes = prepared_episodes(record, data_root=args.data_root)
+        if args.format == "mcap":
+            written = export_run_mcap(store, record, Path(args.out or f"{path.stem}.mcap"), episodes=episodes)
+            console.print(f"wrote {rel_path(Path(written))} (open it in Foxglove: 3D and Image panels)", soft_wrap=True)
+        else:
+            written = export_coco_results(store, record, Path(args.out or f"{path.stem}.results.json"),
+                                          episodes=episodes)
+            console.print(f"wrote {rel_path(Path(written))} (score it: bench score coco-keypoints GT.json "
+                          f"{rel_path(Path(written))})", soft_wrap=True)
         return 0
     from bench.io.lerobot_io import export_lerobot
 
     preds = None
+    store = Store(args.store)
     if args.run:
-        path, record = _load_record(store, args.run)
+        store, path, record = _load_record(args)
         episodes = prepared_episodes(record, data_root=args.data_root)
         preds = store.load_predictions(record)
         name = f"{record.key.dataset}-{record.key.method}"
@@ -64,11 +74,14 @@ def _cmd_export(args) -> int:
 
 
 def add_parsers(sub) -> None:
-    ex = sub.add_parser("export", help="write a run or a dataset as MCAP (Foxglove) or a LeRobotDataset")
-    ex.add_argument("format", choices=["mcap", "lerobot"])
+    ex = sub.add_parser("export", help="write a run or a dataset as MCAP (Foxglove), COCO results JSON or a "
+                                       "LeRobotDataset")
+    ex.add_argument("format", choices=["mcap", "coco-results", "lerobot"])
     ex.add_argument("dataset", nargs="?", default=None, help="(lerobot) a dataset to export without a run")
-    ex.add_argument("--run", default=None, help="a stored run: record file or cell name")
-    ex.add_argument("--out", default=None, help="output file (mcap) or new folder (lerobot)")
+    ex.add_argument("--run", default=None, help="a stored run: a record file (read against its own store) or a "
+                                                "cell name (in --store)")
+    ex.add_argument("--out", default=None, help="output file (mcap: default RECORD.mcap, coco-results: default "
+                                                "RECORD.results.json, in the current folder) or new folder (lerobot)")
     ex.add_argument("--split", default=None, help="(lerobot, with DATASET) only this split's test episodes")
     ex.add_argument("--repo-id", default=None, help="(lerobot) dataset repo id (default hri-bench/NAME)")
     ex.add_argument("--store", default=None)

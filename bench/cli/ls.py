@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bench.cli.common import new_console
+from bench.cli.common import json_flag, new_console, print_json
 
 
 def _cmd_ls(args) -> int:
@@ -11,6 +11,10 @@ def _cmd_ls(args) -> int:
     if args.what == "tasks":
         from bench.tasks import TASKS
 
+        if args.json:
+            print_json([{"task": t.name, "primary": t.primary, "metrics": [m.name for m in t.metrics],
+                         "default_split": t.default_split, "runnable": t.runnable} for t in TASKS.values()])
+            return 0
         table = Table("task", "primary", "metrics", "default split", "status")
         for t in TASKS.values():
             table.add_row(t.name, t.primary, ", ".join(m.name for m in t.metrics), t.default_split,
@@ -19,6 +23,9 @@ def _cmd_ls(args) -> int:
         from bench.run.plugins import registries
 
         reg = registries()[args.what]
+        if args.json:
+            print_json([{"name": e.name, "description": e.description} for e in reg.entries()])
+            return 0
         table = Table("name", "description")
         for e in reg.entries():
             table.add_row(e.name, e.description)
@@ -29,4 +36,5 @@ def _cmd_ls(args) -> int:
 def add_parsers(sub) -> None:
     ls = sub.add_parser("ls", help="list registered datasets, methods, metrics or tasks")
     ls.add_argument("what", choices=["datasets", "methods", "metrics", "tasks"])
+    json_flag(ls)
     ls.set_defaults(fn=_cmd_ls)

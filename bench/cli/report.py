@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
-from bench.cli.common import escape, new_console
+from bench.cli.common import escape, json_flag, new_console, print_json
 
 
 def _cmd_leaderboard(args) -> int:
@@ -49,6 +50,10 @@ def _cmd_regress(args) -> int:
         return 0
     findings = compare(store, baseline)
     failed = [f for f in findings if f.failed]
+    if args.json:
+        print_json({"passed": not failed, "tracked": len(findings), "failed": len(failed),
+                    "findings": [{**asdict(f), "failed": f.failed} for f in (findings if args.verbose else failed)]})
+        return 1 if failed else 0
     shown = findings if args.verbose else failed
     if shown:
         table = Table("cell", "metric", "baseline", "current", "tolerance", "status",
@@ -83,4 +88,5 @@ def add_parsers(sub) -> None:
     rg.add_argument("--baseline", default=None, help="baseline JSON (default leaderboards/baseline.json)")
     rg.add_argument("--update", action="store_true", help="rewrite the baseline from the store")
     rg.add_argument("--verbose", action="store_true", help="list every tracked metric, not only the failing ones")
+    json_flag(rg)
     rg.set_defaults(fn=_cmd_regress)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bench.cli.common import escape, new_console, rel_path, seed_arg, seed_list
+from bench.cli.common import (escape, json_flag, new_console, print_json, record_store, rel_path, seed_arg,
+                              seed_list)
 from bench.core.errors import ConfigError
 
 
@@ -40,9 +41,18 @@ def _metrics_table(record, title: str):
 def _run_one(cell, args, console) -> int:
     from bench.run.runner import run_cell
 
+    as_json = getattr(args, "json", False)
     result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                       limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
-                      progress=console.is_terminal, preset=cell.preset, pretrain=cell.pretrain)
+                      progress=console.is_terminal and not as_json, preset=cell.preset, pretrain=cell.pretrain)
+    if as_json:
+        import json
+
+        from bench.run.store import record_to_json
+
+        print_json({"record": str(result.path), "skipped": result.skipped,
+                    **json.loads(record_to_json(result.record))})
+        return 0
     k = result.record.key
     title = f"{k.method} on {k.dataset} ({k.task}, split {k.split}, seed {k.seed})"
     if k.pretrain:
@@ -78,7 +88,7 @@ def _cmd_suite(args) -> int:
 def _cmd_grid(args) -> int:
     from rich.table import Table
 
-    from bench.run.grid import expand, run_grid
+    from bench.run.grid import expand, fitting, run_grid
 
     if args.suite:
         from bench.run.suites import get_suite
@@ -91,6 +101,12 @@ def _cmd_grid(args) -> int:
                        seeds=seed_list(args.seeds), task=args.task, split=args.split,
                        limit=args.limit)
     console = new_console()
+    cells, misfits = fitting(cells)
+    for cell, why in misfits:
+        console.print(f"[yellow]left out[/yellow] {escape(cell.method)} x {escape(cell.dataset)}: {escape(why)}",
+                      soft_wrap=True)
+    if misfits:
+        console.print(f"{len(misfits)} method x dataset pair(s) left out: no task in common", soft_wrap=True)
     counts = {"ran": 0, "skipped": 0, "failed": 0}
     from bench.core.progress import progress_bar
 
@@ -119,7 +135,7 @@ def _cmd_rescore(args) -> int:
     from bench.run.store import Store
     from bench.run.runner import rescore
 
-    store = Store(args.store)
+    store = Store(record_store(args.records, args.store))     # record files: their own store
     paths = [Path(p) for p in args.records] or [p for p, _ in store.records()]
     for path in paths:
         if store.get(path.stem) is None:
@@ -148,7 +164,7 @@ def add_parsers(sub) -> None:
     run = sub.add_parser("run", help="run one cell and store its record")
     run.add_argument("method")
     run.add_argument("dataset")
-    run.add_argument("--task", default=None, help="task (default: the method's only task)")
+    run.add_argument("--task", default=None, help="task (default: the one task the method and the dataset share)")
     run.add_argument("--split", default=None, help="split protocol (default: the task's)")
     run.add_argument("--seed", type=seed_arg, default=0)
     run.add_argument("--limit", type=int, default=None, help="first K test episodes only")
@@ -158,6 +174,7 @@ def add_parsers(sub) -> None:
                           "to the tested layout; the tested split's training folds then fine-tune, where it has any")
     run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
     store_opts(run)
+    json_flag(run)
     run.set_defaults(fn=_cmd_run)
 
     suite = sub.add_parser("suite", help="run a declared list of cells")

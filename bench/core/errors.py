@@ -14,9 +14,12 @@ and where (file and line when there is one). The CLI prints ``str(error)`` on on
 
 from __future__ import annotations
 
+import difflib
 from os import PathLike
+from typing import Iterable
 
 __all__ = [
+    "did_you_mean",
     "BenchError",
     "ConfigError",
     "DatasetError",
@@ -66,3 +69,13 @@ class RegistryError(BenchError):
 
 class StoreError(BenchError):
     """The results store holds a record that cannot be read or does not match its key."""
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the known names closest to ``name``, or ``""`` when none is close.
+
+    >>> did_you_mean("smoek", ["default", "smoke", "full"])
+    "; did you mean 'smoke'?"
+    """
+    close = difflib.get_close_matches(name, list(known), n=3, cutoff=0.5)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""

@@ -17,12 +17,11 @@ bench.core.errors.RegistryError: unknown widgets name 'spaner'; did you mean 'sp
 
 from __future__ import annotations
 
-import difflib
 import importlib
 from dataclasses import dataclass
 from typing import Callable, Generic, Iterator, TypeVar
 
-from bench.core.errors import RegistryError
+from bench.core.errors import RegistryError, did_you_mean
 
 __all__ = ["Entry", "Registry"]
 
@@ -97,9 +96,7 @@ class Registry(Generic[T]):
 
     def _unknown(self, name: str) -> str:
         known = sorted(self._entries)
-        close = difflib.get_close_matches(name, known, n=3, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-        return f"unknown {self.kind} name {name!r}{hint} (known: {', '.join(known)})"
+        return f"unknown {self.kind} name {name!r}{did_you_mean(name, known)} (known: {', '.join(known)})"
 
     def __contains__(self, name: object) -> bool:
         return name in self._entries

@@ -60,6 +60,7 @@ class AISTPP(Dataset):
     """AIST++ dance motion: 3D COCO-17 keypoints at 60 fps (real; CC BY 4.0 annotations)."""
 
     name = "aistpp"
+    tasks = ("fusion", "joint-angles")
     description = "AIST++ dance 3D keypoints (COCO-17, 60 fps, cm -> m, Y up)"
 
     def __init__(self, root=None, *, use_optim: bool = True):

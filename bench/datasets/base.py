@@ -13,7 +13,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from bench.core import safe_io
-from bench.core.errors import ConfigError, DatasetError
+from bench.core.errors import ConfigError, DatasetError, did_you_mean
 from bench.core.types import Episode
 from bench.core.paths import REPO_ROOT
 
@@ -206,6 +206,7 @@ class Dataset:
     description: str = ""
     synthetic: bool = False
     default_split: str | None = None   # used when the task's default split is not one of this dataset's
+    tasks: tuple[str, ...] | None = None   # the tasks its data serves; None: it depends on the files (e.g. MCAP)
 
     def __init__(self, root: str | os.PathLike[str] | None = None):
         self.root = data_root(self.name, root)
@@ -285,7 +286,8 @@ class Dataset:
         """The (train, test) folds of split protocol ``name``."""
         protocols = self.split_protocols()
         if name not in protocols:
-            raise ConfigError(f"dataset {self.name!r} has no split {name!r}; expected one of {', '.join(protocols)}")
+            raise ConfigError(f"dataset {self.name!r} has no split {name!r}{did_you_mean(name, protocols)} (splits: "
+                              f"{', '.join(protocols)})")
         return protocols[name].folds(self.episodes())
 
     def split(self, name: str) -> Fold:

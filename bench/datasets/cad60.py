@@ -229,6 +229,7 @@ class CAD60Dataset(Dataset):
     """CAD-60 daily activities: 15-joint Kinect v1 skeletons at 30 fps, 4 persons (real; research use)."""
 
     name = "cad60"
+    tasks = ("action", "joint-angles")
     description = "CAD-60 Kinect skeletons of 12 daily activities + still/random (15 joints, 30 fps, mm -> m)"
     vocabulary: tuple[str, ...] = LABELS        # every name a label file may hold
     activities: tuple[str, ...] = ACTIVITIES    # what classes="activities" keeps

@@ -112,6 +112,7 @@ class COCOKeypoints(Dataset):
     """COCO person keypoints, one episode per image (real; annotations CC BY 4.0, images per-image Flickr licences)."""
 
     name = "coco"
+    tasks = ("keypoints2d",)
     description = "COCO person keypoints, one episode per image (COCO-17, pixels)"
 
     def __init__(self, root: str | os.PathLike[str] | None = None, *, ann_file: str | os.PathLike[str] | None = None,

@@ -118,6 +118,7 @@ class Dance(Dataset):
     """Paper 000's dance set in the project's COCO-keypoint video format (see the module doc)."""
 
     name = "dance"
+    tasks = ("keypoints2d", "tracking")
     description = "dance videos (paper 000's self-built set format): COCO-17 2D poses, track ids, tempo, moves"
 
     def __init__(self, root: str | os.PathLike[str] | None = None, *, hash_media: bool = True):

@@ -97,6 +97,7 @@ class DLSAM(Dataset):
     """The D-LSAM motion release: IOBT upper body, TDPT full body and multi-camera truth, 60 Hz, Unity-18."""
 
     name = "dlsam"
+    tasks = ("fusion", "joint-angles")
     description = "D-LSAM release: Quest 3 upper body + smartphone full body + multi-camera truth (Unity-18, 60 Hz)"
 
     def _load(self) -> list[Episode]:

@@ -184,6 +184,7 @@ class Gestures(Dataset):
     """Elderly gestural commands (paper 002), in the project's own documented format (no public release)."""
 
     name = "gestures"
+    tasks = ("action", "joint-angles")
     description = "elderly gesture commands of paper 002 (8 classes; project format: videos + labels.csv + mocap)"
 
     def _load(self) -> list[Episode]:

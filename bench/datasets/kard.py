@@ -153,6 +153,7 @@ class KARD(Dataset):
     """KARD: 18 activities, 10 subjects, 3 repetitions; 15-joint Kinect v1 skeletons (real; Mendeley Data)."""
 
     name = "kard"
+    tasks = ("action", "joint-angles")
     description = "KARD Kinect skeletons of 18 activities (15 joints, 30 fps nominal, mm -> m, screen px)"
 
     def _load(self) -> list[Episode]:

@@ -118,6 +118,7 @@ class MPII(Dataset):
     """MPII Human Pose, HRNet/mmpose JSON, one episode per image (real; research only, no commercial use)."""
 
     name = "mpii"
+    tasks = ("keypoints2d",)
     description = "MPII Human Pose (HRNet/mmpose JSON), one episode per image (MPII-16, 0-based pixels)"
 
     def __init__(self, root: str | os.PathLike[str] | None = None, *, ann_file: str | os.PathLike[str] | None = None,

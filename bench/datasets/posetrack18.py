@@ -132,6 +132,7 @@ class PoseTrack18(Dataset):
     default_split = "val"
 
     name = "posetrack18"
+    tasks = ("keypoints2d", "tracking")
     description = "PoseTrack18 multi-person pose tracking, one episode per video (17 joints, track ids)"
 
     def __init__(self, root: str | os.PathLike[str] | None = None, *, split: str = "val",

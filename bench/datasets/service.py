@@ -53,6 +53,7 @@ class ServiceRobot(cad60.CAD60Dataset):
     """
 
     name = "service"
+    tasks = ("action", "joint-angles")
     description = "paper 003's service-robot set: Hello/Stop/Call/Pointing/Going/Coming + No Activity (CAD-60 format)"
 
     vocabulary = ACTIVITIES

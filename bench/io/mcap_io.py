@@ -13,8 +13,13 @@ digit, de-duplicated with ``_2``, ``_3``; the true id is in the metadata)::
     /<ep>/prediction/joints3d           hri_bench_msgs/msg/Skeleton  the method's output, metres
     /<ep>/prediction/joints2d           hri_bench_msgs/msg/Skeleton  pixels, score in ``confidence``
     /<ep>/camera/image                  sensor_msgs/msg/Image        when the episode has frames
+    /<ep>/ground_truth/scene            foxglove.SceneUpdate         3D: joint spheres and bones (JSON), for
+    /<ep>/prediction/scene              foxglove.SceneUpdate         Foxglove's 3D panel (truth green, ours orange)
+    /<ep>/ground_truth/annotations      foxglove.ImageAnnotations    2D: joint points and bones (JSON), drawn
+    /<ep>/prediction/annotations        foxglove.ImageAnnotations    over the image by Foxglove's Image panel
 
-Times: frame ``k`` is stamped (``header.stamp``) and logged at ``start_time_ns + k / fps``. A stream's message
+Times: frame ``k`` is stamped (``header.stamp``) and logged at ``start_time_ns + k / fps``; still images (fps 0)
+are one second apart in their order across the recording (:data:`STILL_STEP_NS`). A stream's message
 is stamped when measured (``timestamps[k]``) and logged when it becomes available (``timestamps[k] + delay``), so
 a replay shows the delay. NaN (a missing joint or person) is stored as NaN (``float64`` points); the
 confidence is ``float32``. Metadata records ``hri_bench.episode`` (one per episode: id, topic prefix, dataset,
@@ -39,11 +44,13 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from bench.core.errors import ConfigError, DatasetError
+from bench.core.files import atomic_open
 from bench.geometry.skeletons import LAYOUTS
 from bench.core.types import Episode, Prediction, Skeleton, Stream
 
-__all__ = ["SKELETON_TYPE", "SKELETON_MSGDEF", "IMAGE_TYPE", "IMAGE_MSGDEF", "McapRecording", "write_episodes_mcap",
-           "read_mcap", "read_skeleton_mcap", "topic_prefixes"]
+__all__ = ["SKELETON_TYPE", "SKELETON_MSGDEF", "IMAGE_TYPE", "IMAGE_MSGDEF", "SCENE_UPDATE_TYPE",
+           "IMAGE_ANNOTATIONS_TYPE", "STILL_STEP_NS", "McapRecording", "write_episodes_mcap", "read_mcap",
+           "read_skeleton_mcap", "topic_prefixes"]
 
 SKELETON_TYPE = "hri_bench_msgs/msg/Skeleton"
 IMAGE_TYPE = "sensor_msgs/msg/Image"
@@ -119,8 +126,20 @@ def _stamp(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
 
 
+STILL_STEP_NS = 1_000_000_000   # still images (fps 0) are stamped one second apart, in their order
+
+
+def _step_ns(fps: float) -> float:
+    """Nanoseconds from one frame to the next: ``1e9 / fps``, or :data:`STILL_STEP_NS` for still images."""
+    return 1e9 / fps if fps > 0 else float(STILL_STEP_NS)
+
+
 def _frame_ns(k: int, fps: float, start_ns: int) -> int:
-    return start_ns + int(round(k / fps * 1e9))
+    return start_ns + int(round(k * _step_ns(fps)))
+
+
+def _frame_index(stamp: int, fps: float, start_ns: int) -> int:
+    return int(round((stamp - start_ns) / _step_ns(fps)))
 
 
 def _skeleton_msg(ns: int, frame_id: str, layout: str, names: Sequence[str], points: np.ndarray,
@@ -151,6 +170,110 @@ def _images(frames: object) -> Iterable[np.ndarray]:
     return (np.asarray(f) for f in frames)  # type: ignore[union-attr]
 
 
+# -- Foxglove: the schemas its 3D and Image panels draw, JSON-encoded beside the raw skeleton messages ---------
+
+SCENE_UPDATE_TYPE = "foxglove.SceneUpdate"
+IMAGE_ANNOTATIONS_TYPE = "foxglove.ImageAnnotations"
+
+
+def _obj(title: str, **properties: dict) -> dict:
+    return {"title": title, "type": "object", "properties": properties}
+
+
+def _arr(items: dict) -> dict:
+    return {"type": "array", "items": items}
+
+
+_NUM, _INT, _STR, _BOOL = {"type": "number"}, {"type": "integer"}, {"type": "string"}, {"type": "boolean"}
+_TIME = _obj("time", sec=_INT, nsec=_INT)
+_VEC3 = _obj("foxglove.Vector3", x=_NUM, y=_NUM, z=_NUM)
+_COLOR = _obj("foxglove.Color", r=_NUM, g=_NUM, b=_NUM, a=_NUM)
+_POSE = _obj("foxglove.Pose", position=_VEC3, orientation=_obj("foxglove.Quaternion", x=_NUM, y=_NUM, z=_NUM, w=_NUM))
+# The fields of Foxglove's message schemas (github.com/foxglove/schemas) that these recordings fill.
+SCENE_UPDATE_SCHEMA = _obj(SCENE_UPDATE_TYPE, deletions=_arr(_obj("foxglove.SceneEntityDeletion", timestamp=_TIME,
+                                                                  type=_INT, id=_STR)),
+                           entities=_arr(_obj(
+                               "foxglove.SceneEntity", timestamp=_TIME, frame_id=_STR, id=_STR,
+                               lifetime=_obj("duration", sec=_INT, nsec=_INT), frame_locked=_BOOL,
+                               spheres=_arr(_obj("foxglove.SpherePrimitive", pose=_POSE, size=_VEC3, color=_COLOR)),
+                               lines=_arr(_obj("foxglove.LinePrimitive", type=_INT, pose=_POSE, thickness=_NUM,
+                                               scale_invariant=_BOOL, points=_arr(_obj("foxglove.Point3", x=_NUM,
+                                                                                       y=_NUM, z=_NUM)),
+                                               color=_COLOR, colors=_arr(_COLOR), indices=_arr(_INT))))))
+IMAGE_ANNOTATIONS_SCHEMA = _obj(IMAGE_ANNOTATIONS_TYPE, points=_arr(_obj(
+    "foxglove.PointsAnnotation", timestamp=_TIME, type=_INT, points=_arr(_obj("foxglove.Point2", x=_NUM, y=_NUM)),
+    outline_color=_COLOR, outline_colors=_arr(_COLOR), fill_color=_COLOR, thickness=_NUM)))
+
+_IDENTITY = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+_COLOURS = {"ground_truth": {"r": 0.2, "g": 0.75, "b": 0.3, "a": 1.0},      # truth green, predictions orange
+            "prediction": {"r": 1.0, "g": 0.5, "b": 0.05, "a": 1.0}}
+_LINE_LIST, _POINTS, _POINTS_LINE_LIST = 2, 1, 4      # LinePrimitive.type, PointsAnnotation.type values
+
+
+def _time(ns: int) -> dict[str, int]:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def _scene_update(ns: int, entity: str, joints: np.ndarray, edges: Sequence[tuple[int, int]],
+                  colour: dict[str, float]) -> dict[str, Any]:
+    """One person's 3D skeleton (``joints (J, 3)`` metres) as spheres at the joints and a line list of bones;
+    missing (NaN) joints and their bones are left out."""
+    ok = np.isfinite(joints).all(axis=1)
+
+    def point(j: int) -> dict[str, float]:
+        return {"x": float(joints[j, 0]), "y": float(joints[j, 1]), "z": float(joints[j, 2])}
+
+    spheres = [{"pose": {"position": point(j), "orientation": _IDENTITY["orientation"]},
+                "size": {"x": 0.05, "y": 0.05, "z": 0.05}, "color": colour} for j in np.flatnonzero(ok)]
+    bones = [point(j) for a, b in edges if ok[a] and ok[b] for j in (a, b)]
+    return {"deletions": [], "entities": [{
+        "timestamp": _time(ns), "frame_id": "world", "id": entity, "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False, "spheres": spheres,
+        "lines": [{"type": _LINE_LIST, "pose": _IDENTITY, "thickness": 0.02, "scale_invariant": False,
+                   "points": bones, "color": colour, "colors": [], "indices": []}] if bones else []}]}
+
+
+def _image_annotations(ns: int, persons: np.ndarray, edges: Sequence[tuple[int, int]],
+                       colour: dict[str, float]) -> dict[str, Any]:
+    """``persons (P, J, 3)`` x, y pixels and visibility / score as joint points and bone lines per person; joints
+    with visibility 0 or no finite position are left out."""
+    points = []
+    for person in persons:
+        ok = np.isfinite(person[:, :2]).all(axis=1) & (np.nan_to_num(person[:, 2]) > 0)
+        if not ok.any():
+            continue
+
+        def xy(j: int, person=person) -> dict[str, float]:
+            return {"x": float(person[j, 0]), "y": float(person[j, 1])}
+
+        common = {"timestamp": _time(ns), "outline_color": colour, "outline_colors": [], "fill_color": colour}
+        points.append({**common, "type": _POINTS, "points": [xy(j) for j in np.flatnonzero(ok)], "thickness": 4.0})
+        bones = [xy(j) for a, b in edges if ok[a] and ok[b] for j in (a, b)]
+        if bones:
+            points.append({**common, "type": _POINTS_LINE_LIST, "points": bones, "thickness": 2.0})
+    return {"points": points}
+
+
+class _JsonChannels:
+    """Foxglove's JSON-encoded channels in the same file as the ROS 2 ones (MCAP allows mixed encodings)."""
+
+    def __init__(self, writer) -> None:
+        self._mcap = writer._writer          # mcap_ros2's Writer wraps an mcap.writer.Writer
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+
+    def write(self, topic: str, schema: dict, message: dict, ns: int, sequence: int) -> None:
+        name = schema["title"]
+        if name not in self._schemas:
+            self._schemas[name] = self._mcap.register_schema(name=name, encoding="jsonschema",
+                                                             data=json.dumps(schema).encode())
+        if topic not in self._channels:
+            self._channels[topic] = self._mcap.register_channel(topic=topic, message_encoding="json",
+                                                                schema_id=self._schemas[name])
+        self._mcap.add_message(channel_id=self._channels[topic], log_time=ns, publish_time=ns, sequence=sequence,
+                               data=json.dumps(message, allow_nan=False).encode())
+
+
 def write_episodes_mcap(path: str | PathLike[str], episodes: Sequence[Episode],
                         predictions: Sequence[Prediction] | None = None, *, method: str | None = None,
                         start_time_ns: int = 0, run: Mapping[str, object] | None = None) -> Path:
@@ -171,9 +294,10 @@ def write_episodes_mcap(path: str | PathLike[str], episodes: Sequence[Episode],
     if stray:
         raise ConfigError(f"predictions for episodes not being written: {stray[:5]}")
     prefixes = topic_prefixes(ids)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "wb") as fh, Writer(fh) as w:
+    stills = 0
+    with atomic_open(path) as fh, Writer(fh) as w:      # a failed export leaves no partial file
         skel_schema = w.register_msgdef(SKELETON_TYPE, SKELETON_MSGDEF)
+        foxglove = _JsonChannels(w)
         img_schema = None
         if method is not None or run:
             w.add_metadata("hri_bench.run", {"method": method or "", **{k: json.dumps(v) for k, v in (run or {}).items()}})
@@ -181,37 +305,45 @@ def write_episodes_mcap(path: str | PathLike[str], episodes: Sequence[Episode],
             p = prefixes[ep.id]
             sk = ep.skeleton
             names = sk.joints
+            start_ns = start_time_ns
+            if ep.fps <= 0:                  # still images: one after another, a second apart, in their order
+                start_ns, stills = start_time_ns + stills * STILL_STEP_NS, stills + ep.num_frames
             w.add_metadata("hri_bench.episode", {
                 "id": ep.id, "topic_prefix": p, "dataset": ep.dataset, "subject": ep.subject, "fps": repr(ep.fps),
                 "skeleton": sk.name, "joint_names": json.dumps(list(names)), "labels": json.dumps(dict(ep.labels)),
                 "num_frames": str(ep.num_frames), "synthetic": json.dumps(ep.synthetic),
-                "start_time_ns": str(start_time_ns),
+                "start_time_ns": str(start_ns),
                 "streams": json.dumps([{"name": s.name, "joint_index": list(s.joint_index), "delay": s.delay,
                                         "noise_std": s.noise_std} for s in ep.streams]),
             })
 
             def put(topic: str, arr3d: np.ndarray | None, arr2d: np.ndarray | None, conf: np.ndarray | None,
                     tids: np.ndarray | None) -> None:
+                colour = _COLOURS[topic]
                 if arr3d is not None:                                            # (T, J, 3) metres
                     for k in range(arr3d.shape[0]):
-                        ns = _frame_ns(k, ep.fps, start_time_ns)
+                        ns = _frame_ns(k, ep.fps, start_ns)
                         w.write_message(f"/{p}/{topic}/joints3d", skel_schema, _skeleton_msg(
                             ns, "world", sk.name, names, arr3d[k], None if conf is None else conf[k], None),
                             log_time=ns, publish_time=ns, sequence=k)
+                        foxglove.write(f"/{p}/{topic}/scene", SCENE_UPDATE_SCHEMA,
+                                       _scene_update(ns, f"{p}/{topic}", arr3d[k], sk.edges, colour), ns, k)
                 if arr2d is not None:                                            # (T, P, J, 3) px, vis/score
                     t, n_p, n_j = arr2d.shape[:3]
                     for k in range(t):
-                        ns = _frame_ns(k, ep.fps, start_time_ns)
+                        ns = _frame_ns(k, ep.fps, start_ns)
                         pts = np.concatenate([arr2d[k, :, :, :2], np.zeros((n_p, n_j, 1))], axis=-1).reshape(-1, 3)
                         w.write_message(f"/{p}/{topic}/joints2d", skel_schema, _skeleton_msg(
                             ns, "camera", sk.name, names, pts, arr2d[k, :, :, 2].reshape(-1),
                             None if tids is None else tids[k]), log_time=ns, publish_time=ns, sequence=k)
+                        foxglove.write(f"/{p}/{topic}/annotations", IMAGE_ANNOTATIONS_SCHEMA,
+                                       _image_annotations(ns, arr2d[k], sk.edges, colour), ns, k)
 
             put("ground_truth", ep.joints3d, ep.joints2d, ep.confidence, ep.track_ids)
             for s in ep.streams:
                 sub = [names[i] for i in s.joint_index]
                 for k in range(s.joints.shape[0]):
-                    stamp = start_time_ns + int(round(float(s.timestamps[k]) * 1e9))
+                    stamp = start_ns + int(round(float(s.timestamps[k]) * 1e9))
                     avail = stamp + int(round(s.delay * 1e9))
                     w.write_message(f"/{p}/stream/{re.sub(r'[^A-Za-z0-9_]', '_', s.name)}/joints3d", skel_schema,
                                     _skeleton_msg(stamp, "world", sk.name, sub, s.joints[k], None, None),
@@ -222,7 +354,7 @@ def write_episodes_mcap(path: str | PathLike[str], episodes: Sequence[Episode],
             if ep.frames is not None:
                 img_schema = img_schema or w.register_msgdef(IMAGE_TYPE, IMAGE_MSGDEF)
                 for k, img in enumerate(_images(ep.frames())):
-                    ns = _frame_ns(k, ep.fps, start_time_ns)
+                    ns = _frame_ns(k, ep.fps, start_ns)
                     w.write_message(f"/{p}/camera/image", img_schema, _image_msg(ns, img), log_time=ns,
                                     publish_time=ns, sequence=k)
     return path
@@ -270,10 +402,14 @@ def _collect(path: Path) -> tuple[dict[str, _Topic], list[tuple[str, dict[str, s
         with fh:
             reader = _open_reader(path, fh)
             metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
+            summary = reader.get_summary()
+            skeleton_topics = None if summary is None else [   # decode only the skeletons (not images, Foxglove JSON)
+                c.topic for c in summary.channels.values()
+                if summary.schemas.get(c.schema_id) is not None and summary.schemas[c.schema_id].name == SKELETON_TYPE]
             fh.seek(0)
             reader = _open_reader(path, fh)
             for schema, channel, message, msg in reader.iter_decoded_messages(
-                    topics=None, log_time_order=True):
+                    topics=skeleton_topics, log_time_order=True):
                 if schema is None or schema.name != SKELETON_TYPE or not _TOPIC.match(channel.topic):
                     continue  # other topics of a recording (tf, images, ...) are not skeletons
                 t = topics.setdefault(channel.topic, _Topic(tuple(msg.joint_names), msg.layout, [], [], [], [], []))
@@ -320,7 +456,7 @@ def _per_frame(t: _Topic, fps: float, start: int, n: int, path: Path, topic: str
     tids = np.full((n, n_p), -1, dtype=np.int64)
     has_conf = False
     for stamp, p, c, ids in zip(t.stamps, t.points, t.conf, t.tids):
-        k = int(round((stamp - start) * fps / 1e9))
+        k = _frame_index(stamp, fps, start)
         if not 0 <= k < n:
             raise DatasetError(f"topic {topic}: a message stamped {stamp} ns falls outside frames 0..{n - 1} at "
                                f"{fps} fps", path=path)
@@ -351,7 +487,7 @@ def _timing(prefix: str, parts: Mapping[str, _Topic], em: Mapping[str, str], pat
     start = int(em.get("start_time_ns", min((s for t in frame_topics for s in t.stamps), default=0)))
     if "num_frames" in em:
         return fps, start, int(em["num_frames"])
-    return fps, start, max((int(round((max(t.stamps) - start) * fps / 1e9)) + 1 for t in frame_topics), default=0)
+    return fps, start, max((_frame_index(max(t.stamps), fps, start) + 1 for t in frame_topics), default=0)
 
 
 def _episode(prefix: str, parts: Mapping[str, _Topic], em: Mapping[str, str],

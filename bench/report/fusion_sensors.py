@@ -172,7 +172,7 @@ def write_outputs(result: SweepResult, out_dir: Path, wall_time_s: float) -> lis
 
 def plot(result: SweepResult, path: Path) -> Path | None:
     """MPJPE against the phone's white noise, one panel per delay, one line per (method, drift)."""
-    from bench.report.plots import _pyplot, _save
+    from bench.report.plots import _pyplot, _save, legend_outside, series_styles
 
     means = result.means()
     delays = sorted({m.split("@")[1] for m in means["metric"] if m.startswith("mpjpe@")}, key=lambda t: int(t[:-2]))
@@ -183,14 +183,15 @@ def plot(result: SweepResult, path: Path) -> Path | None:
     default = SmartphoneFullBody()
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(delays), figsize=(4.6 * len(delays), 3.4), squeeze=False)
-    styles = ["-", "--", ":", "-."]
+    styles = ["-", "--", ":", "-."]                 # line style: drift; colour and marker: method
+    colours = series_styles(result.methods)
     for ax, tag in zip(axes[0], delays):
         sub = means[means["metric"] == f"mpjpe@{tag}"]
-        for mi, method in enumerate(result.methods):
+        for method in result.methods:
             for di, d in enumerate(result.drift):
                 line = sub[(sub["method"] == method) & (sub["drift_std"] == d)].sort_values("noise_std")
-                ax.plot(line["noise_std"] * 100, line["mean"] * 100, styles[di % len(styles)], marker="o", ms=3,
-                        color=f"C{mi}", label=f"{method}, drift {d * 100:g} cm")
+                ax.plot(line["noise_std"] * 100, line["mean"] * 100, styles[di % len(styles)], ms=3,
+                        label=f"{method}, drift {d * 100:g} cm", **colours[method])
         ax.axvline(default.noise_std * 100, color="0.5", lw=0.8, ls=":")
         ax.annotate(f"protocol: {default.noise_std * 100:g} cm + {default.drift_std * 100:g} cm drift",
                     (default.noise_std * 100, 0.02), xycoords=("data", "axes fraction"), fontsize=7, color="0.4",
@@ -199,7 +200,7 @@ def plot(result: SweepResult, path: Path) -> Path | None:
         ax.set_xlabel("phone white noise (cm per axis)")
         ax.set_ylabel("MPJPE, root-relative (cm)")
         ax.grid(alpha=0.3)
-    axes[0][-1].legend(fontsize=7, loc="upper left")
+    legend_outside(axes[0][-1])          # one legend for every panel, beside the last, over no data
     fig.suptitle(f"seed means over {len(result.seeds)} seeds; drift is AR(1), tau {result.drift_tau:g} s", fontsize=8)
     return _save(fig, path)
 

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["PLOTTERS", "draw_all"]
+__all__ = ["PLOTTERS", "draw_all", "series_styles", "legend_outside"]
 
 _DELAY = re.compile(r"^mpjpe@(\d+)ms$")
 
@@ -28,6 +28,27 @@ def _pyplot():
 
     plt.rcParams.update({"font.size": 9, "figure.dpi": 100, "savefig.dpi": 100, "svg.hashsalt": "hri-bench"})
     return plt
+
+
+# tab20's dark shades, then its light ones: 20 distinguishable colours; with 12 markers every series of up to 20
+# differs from every other in colour, and neighbours in the legend also in marker
+_TAB20_ORDER = (*range(0, 20, 2), *range(1, 20, 2))
+_MARKERS = ("o", "s", "D", "^", "v", "P", "*", "X", "h", "<", ">", "p")
+
+
+def series_styles(labels) -> dict[str, dict[str, object]]:
+    """A distinct ``{"color", "marker"}`` for each label, in order (stable: the same labels get the same styles)."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    return {label: {"color": cmap(_TAB20_ORDER[i % 20]), "marker": _MARKERS[i % len(_MARKERS)]}
+            for i, label in enumerate(labels)}
+
+
+def legend_outside(ax, **kwargs):
+    """The legend to the right of ``ax``, outside the data (savefig's tight box keeps it in the image)."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7, frameon=False,
+                     **kwargs)
 
 
 def _save(fig, path: Path) -> Path:
@@ -46,16 +67,18 @@ def mpjpe_vs_delay(rows, title: str, path: Path) -> Path | None:
         return None
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
-    for method, g in sorted(sub.groupby("method"), key=lambda kv: kv[0]):
+    groups = sorted(sub.groupby("method"), key=lambda kv: kv[0])
+    styles = series_styles([m for m, _ in groups])
+    for method, g in groups:
         g = g.assign(delay=g["metric"].str.extract(_DELAY)[0].astype(int)).sort_values("delay")
         lo = (g["value"] - g["ci_low"]).to_numpy(dtype=float)
         hi = (g["ci_high"] - g["value"]).to_numpy(dtype=float)
-        ax.errorbar(g["delay"], g["value"], yerr=np.vstack([lo, hi]), marker="o", capsize=3, label=method)
+        ax.errorbar(g["delay"], g["value"], yerr=np.vstack([lo, hi]), capsize=3, label=method, **styles[method])
     ax.set_xlabel("full-body stream delay (ms)")
     ax.set_ylabel("MPJPE, root-relative (m)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend()
+    legend_outside(ax)
     return _save(fig, path)
 
 
@@ -66,15 +89,17 @@ def primary_vs_latency(rows, title: str, path: Path, primary: str) -> Path | Non
         return None
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
-    for r in sorted(sub.itertuples(), key=lambda r: r.method):
-        ax.errorbar([r.latency_p50_ms], [r.value], yerr=[[r.value - r.ci_low], [r.ci_high - r.value]], marker="o",
-                    capsize=3, label=r.method)
+    points = sorted(sub.itertuples(), key=lambda r: r.method)
+    styles = series_styles([r.method for r in points])
+    for r in points:
+        ax.errorbar([r.latency_p50_ms], [r.value], yerr=[[r.value - r.ci_low], [r.ci_high - r.value]], capsize=3,
+                    label=r.method, **styles[r.method])
     ax.set_xscale("log")
     ax.set_xlabel("latency p50 of one real-time step (ms, log)")
     ax.set_ylabel(f"{primary} ({sub['unit'].iloc[0]})")
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    ax.legend()
+    legend_outside(ax)
     return _save(fig, path)
 
 
@@ -91,10 +116,10 @@ def confusion_matrix(extras: dict, title: str, path: Path) -> Path | None:
     im = ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
     ax.set_xticks(range(n), labels, rotation=90, fontsize=7)
     ax.set_yticks(range(n), labels, fontsize=7)
-    ax.set_xlabel("predicted")
-    ax.set_ylabel("true")
+    ax.set_xlabel("predicted class")
+    ax.set_ylabel("true class")
     ax.set_title(title)
-    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+    fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="fraction of the true class")
     return _save(fig, path)
 
 
@@ -105,19 +130,20 @@ def rmse_vs_epsilon(runs: list[tuple[str, dict]], title: str, path: Path) -> Pat
         return None
     plt = _pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.2))
+    styles = series_styles([m for m, _ in runs])
     for method, e in runs:
         eps = np.asarray(e["epsilons"], dtype=float)
         rmse = np.asarray([np.nan if v is None else v for v in e["rmse_vs_epsilon"]["mean"]], dtype=float)
         rate = np.asarray([np.nan if v is None else v for v in e["detection_rate_vs_epsilon"]["mean"]], dtype=float)
-        a1.plot(eps, rmse, marker=".", label=method)
-        a2.plot(eps, rate, marker=".", label=method)
-    a1.set_xlabel("confidence threshold epsilon")
+        a1.plot(eps, rmse, ms=4, label=method, **styles[method])
+        a2.plot(eps, rate, ms=4, label=method, **styles[method])
+    a1.set_xlabel("confidence threshold epsilon (confidence, 0-1)")
     a1.set_ylabel("mean RMSE (deg)")
-    a2.set_xlabel("confidence threshold epsilon")
-    a2.set_ylabel("detection rate")
+    a2.set_xlabel("confidence threshold epsilon (confidence, 0-1)")
+    a2.set_ylabel("detection rate (fraction of frames)")
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
-    a1.legend()
+    legend_outside(a2)                     # one legend for both panels, beside the second
     fig.suptitle(title)
     return _save(fig, path)
 
@@ -131,15 +157,18 @@ def accuracy_per_action(runs: list[tuple[str, dict]], title: str, path: Path) ->
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(1.5 + 0.9 * len(actions), 3.2))
     width = 0.8 / len(runs)
+    styles = series_styles([m for m, _ in runs])
     for i, (method, acc) in enumerate(runs):
         vals = [acc.get(a, {}).get("accuracy", np.nan) if isinstance(acc.get(a), dict) else acc.get(a, np.nan)
                 for a in actions]
-        ax.bar(np.arange(len(actions)) + i * width, np.asarray(vals, dtype=float), width, label=method)
+        ax.bar(np.arange(len(actions)) + i * width, np.asarray(vals, dtype=float), width, label=method,
+               color=styles[method]["color"])
     ax.set_xticks(np.arange(len(actions)) + 0.4 - width / 2, actions, rotation=20)
-    ax.set_ylabel("tracking accuracy")
+    ax.set_xlabel("action")
+    ax.set_ylabel("tracking accuracy (fraction)")
     ax.set_ylim(0, 1)
     ax.set_title(title)
-    ax.legend()
+    legend_outside(ax)
     return _save(fig, path)
 
 

@@ -23,9 +23,9 @@ from typing import Callable, Iterable, Sequence
 from bench.core.errors import BenchError, ConfigError
 from bench.core.files import atomic_write_bytes
 from bench.run.store import Store, cell_stem
-from bench.run.runner import Cell
+from bench.run.runner import Cell, fits
 
-__all__ = ["CellOutcome", "expand", "run_grid", "EXECUTORS"]
+__all__ = ["CellOutcome", "expand", "fitting", "run_grid", "EXECUTORS"]
 
 EXECUTORS = ("local", "ray")
 
@@ -43,6 +43,19 @@ def expand(methods: Iterable[str], datasets: Iterable[str], *, seeds: Iterable[i
     """The cartesian product of methods x datasets x seeds as cells, in a stable order."""
     return [Cell(method=m, dataset=d, task=task, split=split, seed=s, limit=limit)
             for m in methods for d in datasets for s in seeds]
+
+
+def fitting(cells: Iterable[Cell]) -> tuple[list[Cell], list[tuple[Cell, str]]]:
+    """``(cells that can run, [(cell, why not)])``: a method and a dataset with no task in common are left out
+    before anything runs (an unknown name is an error, as everywhere)."""
+    ok, skipped = [], []
+    for cell in cells:
+        why = fits(cell)
+        if why is None:
+            ok.append(cell)
+        else:
+            skipped.append((cell, why))
+    return ok, skipped
 
 
 def _run_one(cell: Cell, store_root: str, force: bool, data_root: str | None) -> CellOutcome:
@@ -83,7 +96,8 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
     """Run ``cells``; returns one outcome per cell in the order given.
 
     ``executor="local"`` uses a process pool of ``workers`` (default: the CPU count; 1 runs in-process);
-    ``executor="ray"`` submits one Ray task per cell to the cluster at ``address`` (None: a local Ray).
+    ``executor="ray"`` submits one Ray task per cell to the cluster at ``address`` (None: a private local Ray
+    cluster started for this grid, never one another Ray user left running).
     Without ``keep_going`` the first failure raises after the cells already running have finished.
     """
     store = store if isinstance(store, Store) else Store(store)
@@ -133,8 +147,9 @@ def _run_ray(cells: Sequence[Cell], root: str, force: bool, data_root: str | Non
     if started_here:
         if address:
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+        else:   # a private local cluster, whatever RAY_ADDRESS or a leftover /tmp/ray/ray_current_cluster says
+            ray.init(address="local", num_cpus=workers or os.cpu_count(), include_dashboard=False,
+                     log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1)(_run_one)
         refs = [task.remote(cell, root, force, data_root) for cell in cells]

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Sequence
 
 from bench.methods.base import Method, config_hash
-from bench.core.errors import ConfigError, MethodError
+from bench.core.errors import ConfigError, MethodError, did_you_mean
 from bench.metrics.latency import measure_latency
 from bench.core.provenance import collect
 from bench.methods.registry import methods
@@ -55,17 +55,45 @@ class LatencyProtocol:
     threads: int = 1              # batch 1 on one thread: comparable across machines with more cores
 
 
-def resolve_task(method_cls: type[Method], task: str | None) -> str:
+def resolve_task(method_cls: type[Method], task: str | None, dataset_cls: type | None = None) -> str:
+    """The task a cell runs: ``task`` if given, else the one task the method and the dataset have in common.
+
+    Checked before any data is read: a method and a dataset with no task in common are one error naming the
+    method's tasks and the dataset's (``dataset_cls.tasks``; None: the dataset cannot say before its files).
+    """
+    served = None if dataset_cls is None else dataset_cls.tasks
     if task is None:
-        if len(method_cls.tasks) != 1:
-            raise ConfigError(f"method {method_cls.name!r} supports tasks {', '.join(method_cls.tasks)}; "
-                              f"choose one with --task")
-        return method_cls.tasks[0]
+        common = [t for t in method_cls.tasks if served is None or t in served]
+        if not common:
+            raise ConfigError(misfit(method_cls, dataset_cls))
+        if len(common) != 1:
+            raise ConfigError(f"method {method_cls.name!r} supports tasks {', '.join(common)}"
+                              + ("" if dataset_cls is None else f" on dataset {dataset_cls.name!r}")
+                              + "; choose one with --task")
+        return common[0]
     get_task(task)
     if task not in method_cls.tasks:
         raise ConfigError(f"method {method_cls.name!r} does not support task {task!r} "
                           f"(it supports: {', '.join(method_cls.tasks)})")
+    if served is not None and task not in served:
+        raise ConfigError(f"dataset {dataset_cls.name!r} does not serve task {task!r} (it serves: {', '.join(served)})")
     return task
+
+
+def misfit(method_cls: type[Method], dataset_cls: type) -> str:
+    """Why a method cannot run on a dataset: their tasks, side by side."""
+    return (f"{method_cls.name} is a {' / '.join(method_cls.tasks)} method; {dataset_cls.name} has "
+            f"{', '.join(dataset_cls.tasks or ())}: no task in common (`bench ls tasks` lists what each task needs)")
+
+
+def fits(cell: Cell) -> str | None:
+    """None when ``cell``'s method and dataset can run together (with its task, if it names one), else why not."""
+    load_plugins()
+    try:
+        resolve_task(methods.get(cell.method), cell.task, datasets.get(cell.dataset))
+    except ConfigError as exc:
+        return str(exc)
+    return None
 
 
 def _predict(method: Method, episodes: Sequence[Episode], progress) -> list[Prediction]:
@@ -133,8 +161,8 @@ def _config(method_cls: type[Method], preset: str | None):
         return None
     presets = _presets(method_cls)
     if preset not in presets:
-        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r} (presets: "
-                          f"{', '.join(presets) or 'none'})")
+        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r}{did_you_mean(preset, presets)} "
+                          f"(presets: {', '.join(presets) or 'none'})")
     return getattr(method_cls.Config, preset)()
 
 
@@ -150,10 +178,11 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
     load_plugins()                       # a plugin's method or dataset is looked up like a built-in
     method_cls = methods.get(method)
     config = _config(method_cls, preset)
-    task_name = resolve_task(method_cls, task)
+    dataset_cls = datasets.get(dataset)
+    task_name = resolve_task(method_cls, task, dataset_cls)
     spec = get_task(task_name)
     impl = task_impl(task_name)
-    ds = datasets.get(dataset)(root=data_root)
+    ds = dataset_cls(root=data_root)
     split_name = ds.resolve_split(split, spec.default_split)
     folds = ds.folds(split_name)
     if limit is not None:

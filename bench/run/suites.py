@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from bench.core.errors import ConfigError
+from bench.core.errors import ConfigError, did_you_mean
 from bench.run.runner import Cell
 
 __all__ = ["SUITES", "get_suite", "COVERAGE", "FULL_ONLY"]
@@ -71,5 +71,5 @@ SUITES: dict[str, tuple[Cell, ...]] = {
 
 def get_suite(name: str) -> tuple[Cell, ...]:
     if name not in SUITES:
-        raise ConfigError(f"unknown suite {name!r} (suites: {', '.join(SUITES)})")
+        raise ConfigError(f"unknown suite {name!r}{did_you_mean(name, SUITES)} (suites: {', '.join(SUITES)})")
     return SUITES[name]

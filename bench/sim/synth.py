@@ -41,7 +41,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from bench.core.cache import cache_root
-from bench.core.errors import ConfigError
+from bench.core.errors import ConfigError, did_you_mean
 from bench.core.hashing import stable_hash
 from bench.core.types import Episode
 from bench.geometry.camera import Camera
@@ -255,7 +255,7 @@ def synth(name: str, out: Path, *, subjects: int, reps: int, seed: int,
     if name not in SYNTH and name in SIM_DATASETS:
         name = SIM_DATASETS[name][0]
     if name not in SYNTH:
-        raise ConfigError(f"no simulator for {name!r}; choose one of {', '.join(SYNTH)}")
+        raise ConfigError(f"no simulator for {name!r}{did_you_mean(name, SYNTH)} (simulators: {', '.join(SYNTH)})")
     if subjects < 1 or reps < 1:
         raise ConfigError(f"--subjects and --reps must be at least 1, got {subjects} and {reps}")
     out = Path(out)

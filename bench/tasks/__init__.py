@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import importlib
 
-from bench.core.errors import ConfigError
+from bench.core.errors import ConfigError, did_you_mean
 from bench.core.types import Task
 from bench.metrics.registry import metric_specs
 from bench.tasks.base import TaskBase
@@ -54,10 +54,7 @@ TASKS: dict[str, Task] = {
 
 def get_task(name: str) -> Task:
     if name not in TASKS:
-        import difflib
-        close = difflib.get_close_matches(name, list(TASKS), n=2, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-        raise ConfigError(f"unknown task {name!r}{hint} (tasks: {', '.join(TASKS)})")
+        raise ConfigError(f"unknown task {name!r}{did_you_mean(name, TASKS)} (tasks: {', '.join(TASKS)})")
     return TASKS[name]
 
 

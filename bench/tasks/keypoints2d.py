@@ -85,6 +85,7 @@ from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 __all__ = [
     "GROUP_METRICS",
     "KEYPOINTS2D_METRICS",
+    "coco_results",
     "PERTURBATIONS",
     "Keypoints2DProtocol",
     "Keypoints2DTask",
@@ -280,6 +281,50 @@ def _gt_unit(ep: Episode) -> _Unit:
         pred=np.full((m, k, 3), np.nan))
 
 
+def _detections(pj: np.ndarray, ps: np.ndarray | None, frames: np.ndarray):
+    """``(i, t, p, xy (K, 2), score)`` of every detection: each scored frame ``frames[i] = t`` and person box ``p`` with
+    a finite keypoint; the score is the person score, else the mean keypoint score, else 1."""
+    for i, t in enumerate(frames):
+        for p in range(pj.shape[1]):
+            xy = pj[t, p, :, :2]
+            if not np.isfinite(xy).any():
+                continue                                                        # no detection in this box
+            score = ps[t, p] if ps is not None else np.nan
+            if not np.isfinite(score):
+                kp_s = pj[t, p, :, 2][np.isfinite(pj[t, p, :, 2])]
+                score = float(kp_s.mean()) if kp_s.size else 1.0
+            yield i, t, p, xy, score
+
+
+def coco_results(episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> list[dict[str, object]]:
+    """The standard COCO keypoint results (``{image_id, category_id 1, keypoints [x, y, v] x K, score}`` per
+    detection) of a keypoints2d run on a COCO-format set: the detections this task scores, one per person box
+    with a prediction; ``v`` is the keypoint's score (0 where missing; a missing point is written at 0, 0)."""
+    by_id = {p.episode_id: p for p in predictions}
+    out: list[dict[str, object]] = []
+    for ep in episodes:
+        if ep.condition:                     # the task's perturbed copies are not images of the set
+            continue
+        image_id = ep.meta.get("image_id") if hasattr(ep.meta, "get") else None
+        if image_id is None or ep.num_frames != 1:
+            raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} is not a COCO image (no image_id); COCO results "
+                              "need a keypoints2d run on a COCO-format dataset")
+        pred = by_id.get(ep.id)
+        if pred is None or pred.joints2d is None:
+            continue
+        pj = np.asarray(pred.joints2d, dtype=np.float64)
+        if pj.shape[-1] == 2:
+            pj = np.concatenate([pj, np.full(pj.shape[:-1] + (1,), np.nan)], axis=-1)
+        ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
+        for _, t, p, xy, score in _detections(pj, ps, np.arange(pj.shape[0])):
+            ok = np.isfinite(xy).all(axis=1)
+            v = np.where(ok, np.nan_to_num(pj[t, p, :, 2], nan=1.0), 0.0)
+            kp = np.stack([np.where(ok, xy[:, 0], 0.0), np.where(ok, xy[:, 1], 0.0), v], axis=1)
+            out.append({"image_id": int(image_id), "category_id": 1, "keypoints": [float(x) for x in kp.reshape(-1)],
+                        "score": float(score)})
+    return out
+
+
 def _with_predictions(unit: _Unit, ep: Episode, pred: Prediction | None) -> _Unit:
     """``unit`` with detections and slot predictions from ``pred`` (None: every person missed)."""
     if pred is None or pred.joints2d is None:
@@ -294,20 +339,11 @@ def _with_predictions(unit: _Unit, ep: Episode, pred: Prediction | None) -> _Uni
     ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
     if ps is not None and ps.shape != (t_n, p_n):
         raise MethodError(f"episode {ep.id!r}: expected person scores of shape ({t_n}, {p_n}), got {ps.shape}")
-    frames = _scored_frames(ep)
     img, kps, scores = [], [], []
-    for i, t in enumerate(frames):
-        for p in range(p_n):
-            xy = pj[t, p, :, :2]
-            if not np.isfinite(xy).any():
-                continue                                                        # no detection in this box
-            score = ps[t, p] if ps is not None else np.nan
-            if not np.isfinite(score):
-                kp_s = pj[t, p, :, 2][np.isfinite(pj[t, p, :, 2])]
-                score = float(kp_s.mean()) if kp_s.size else 1.0
-            img.append(i)
-            kps.append(xy)
-            scores.append(score)
+    for i, _, _, xy, score in _detections(pj, ps, _scored_frames(ep)):
+        img.append(i)
+        kps.append(xy)
+        scores.append(score)
     slot_pred = pj[unit.slots[:, 0], unit.slots[:, 1]] if len(unit.slots) else unit.pred
     return replace(unit, det_img=np.asarray(img, np.int64), det_kp=np.asarray(kps).reshape(len(img), k, 2),
                    det_score=np.asarray(scores, np.float64), pred=slot_pred)

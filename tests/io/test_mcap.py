@@ -12,7 +12,7 @@ from bench.core.errors import DatasetError, StoreError  # noqa: E402
 from bench.report.export import export_run_mcap  # noqa: E402
 from bench.io.mcap_io import (SKELETON_MSGDEF, SKELETON_TYPE, read_mcap,  # noqa: E402
                               topic_prefixes, write_episodes_mcap)
-from bench.run.store import SCHEMA_VERSION, Store  # noqa: E402
+from bench.run.store import SCHEMA_VERSION, Store, read_record  # noqa: E402
 from bench.geometry.skeletons import COCO17, UNITY18  # noqa: E402
 from bench.core.types import CellKey, Episode, Prediction, RunRecord, Stream  # noqa: E402
 
@@ -89,19 +89,21 @@ def test_schema_topics_and_log_times(tmp_path):
         reader = make_reader(fh)
         header = reader.get_header()
         summary = reader.get_summary()
-        (schema,) = summary.schemas.values()
+        schemas = {s.name: s for s in summary.schemas.values()}
+        schema = schemas[SKELETON_TYPE]
         times = {}
         for _, channel, message in reader.iter_messages():
             times.setdefault(channel.topic, []).append(message.log_time)
     assert header.profile == "ros2"
-    assert schema.name == SKELETON_TYPE and schema.encoding == SchemaEncoding.ROS2
+    assert sorted(schemas) == ["foxglove.SceneUpdate", SKELETON_TYPE]
+    assert schema.encoding == SchemaEncoding.ROS2 and schemas["foxglove.SceneUpdate"].encoding == "jsonschema"
     text = schema.data.decode()
     for dep in ("MSG: std_msgs/Header", "MSG: builtin_interfaces/Time", "MSG: geometry_msgs/Point"):
         assert dep in text
     prefix = topic_prefixes([ep.id])[ep.id]
     assert prefix == "e9_walk_01"
-    assert sorted(times) == [f"/{prefix}/ground_truth/joints3d", f"/{prefix}/stream/full/joints3d",
-                             f"/{prefix}/stream/upper/joints3d"]
+    assert sorted(times) == [f"/{prefix}/ground_truth/joints3d", f"/{prefix}/ground_truth/scene",
+                             f"/{prefix}/stream/full/joints3d", f"/{prefix}/stream/upper/joints3d"]
     t0 = 1_700_000_000_000_000_000
     assert times[f"/{prefix}/ground_truth/joints3d"][:2] == [t0, t0 + 33_333_333]
     assert times[f"/{prefix}/stream/full/joints3d"][0] == t0 + 400_000_000              # logged when available
@@ -158,14 +160,14 @@ def test_export_run_writes_predictions_beside_truth(tmp_path):
     preds = [Prediction(episode_id=e.id, joints3d=e.joints3d * 0.9) for e in eps]
     store = Store(tmp_path / "store")
     record_path = _record(store, "fusion__dlsam__dlsam-1-2__ekf__seed0", preds)
-    out = export_run_mcap(store, record_path.relative_to(store.root), tmp_path / "run.mcap", episodes=eps)
+    out = export_run_mcap(store, read_record(record_path), tmp_path / "run.mcap", episodes=eps)
     rec = read_mcap(out)
     assert rec.method == "ekf@1" and rec.run["key"]["split"] == "dlsam-1-2"
     for p, b in zip(preds, rec.predictions):
         np.testing.assert_array_equal(b.joints3d, p.joints3d)
     np.testing.assert_array_equal(rec.episodes[1].joints3d, eps[1].joints3d)
     with pytest.raises(StoreError, match=r"2 stored predictions have no episode among the 1 given"):
-        export_run_mcap(store, record_path, tmp_path / "x.mcap", episodes=[_fusion_episode(rng, eid="other")])
+        export_run_mcap(store, read_record(record_path), tmp_path / "x.mcap", episodes=[_fusion_episode(rng, eid="other")])
 
 
 def test_a_topic_that_changes_its_joints_is_refused(tmp_path):
