@@ -125,3 +125,84 @@ def test_json_output_for_scripts(tmp_path):
     assert {"ekf", "blazepose"} <= {m["name"] for m in methods}
     info = json.loads(_bench("data", "info", "aistpp", "--json").stdout)
     assert info["name"] == "aistpp" and info["episodes"] == 1 and "all" in info["splits"]
+
+
+def test_the_run_table_fits_80_columns_names_categories_and_prints_each_note_once():
+    from rich.console import Console
+
+    from bench.cli.run import _metrics_table
+    from bench.core.paths import LEADERBOARDS
+    from bench.run.store import read_record
+
+    record = read_record(LEADERBOARDS / "results" / "records" / "fusion__dlsam-sim__dlsam-1-2__ekf__seed0.json")
+    console = Console(width=80, record=True, file=open(os.devnull, "w"))
+    console.print(_metrics_table(record, "ekf on dlsam-sim"))
+    text = console.export_text()
+    assert max(len(line) for line in text.splitlines()) <= 80
+    rows = [line for line in text.splitlines() if line.strip().startswith("mpjpe")]
+    assert len(rows) == len(record.metrics) and all(line.split()[-2].isdigit() for line in rows)   # n on every row
+    assert any("mpjpe@100ms[dance]" in line for line in rows)                       # the category in words
+    assert text.count("root-relative (each pose minus") == 1                        # one note for all its rows
+
+
+def test_piped_output_never_wraps_a_path(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    store = tmp_path / ("a-long-folder-name-" * 4) / "store"
+    out = subprocess.run([str(BENCH), "run", "hold-last", "aistpp", "--store", str(store)], capture_output=True,
+                         text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    line = next(line for line in out.stdout.splitlines() if line.startswith("record: "))
+    assert Path(line.removeprefix("record: ")).is_file()                             # the whole path, one line
+
+
+def test_nothing_is_cut_at_80_columns():
+    """At 80 columns no output ends a name with an ellipsis: metric names fold, wide tables become one line per
+    row, record paths stay whole."""
+    from bench.core.paths import LEADERBOARDS
+
+    records = LEADERBOARDS / "results" / "records"
+    a, b = records / "fusion__aistpp__all__ekf__seed0.json", records / "fusion__aistpp__all__hold-last__seed0.json"
+    env = {**os.environ, "COLUMNS": "80"}
+    for args in (("ls", "tasks"), ("ls", "metrics"), ("compare", str(a), str(b)), ("leaderboard", "--print")):
+        out = subprocess.run([str(BENCH), *args], capture_output=True, text=True, timeout=300, env=env)
+        assert out.returncode == 0, (args, out.stderr)
+        assert "…" not in out.stdout, (args, [line for line in out.stdout.splitlines() if "…" in line][:3])
+    printed = subprocess.run([str(BENCH), "leaderboard", "--print"], capture_output=True, text=True, timeout=300,
+                             env=env).stdout
+    from bench.run.store import read_record
+
+    m = read_record(records / "fusion__dlsam-sim__dlsam-1-2__hold-last__seed0.json").metric("mpjpe@100ms")
+    assert f"{m.value:.4f} [{m.ci_low:.4f}, {m.ci_high:.4f}]" in printed     # a primary value and its CI, whole
+    compared = subprocess.run([str(BENCH), "compare", str(a), str(b)], capture_output=True, text=True, timeout=300,
+                              env=env).stdout
+    assert f"B = {b}" in compared and "fusion__aistpp__all__ekf__seed0 vs fusion__aistpp__all__hold-last__seed0" in compared
+
+
+def test_a_cell_says_what_it_is_doing_fold_by_fold(monkeypatch, tmp_path):
+    """Training can take minutes: the progress display names the stage (pre-training, training, predicting) of
+    each fold beside the elapsed time."""
+    from contextlib import contextmanager
+
+    from bench.run import runner
+
+    seen = []
+
+    class Recorder:
+        def add_task(self, description, total=None):
+            seen.append(description)
+            return len(seen)
+
+        def update(self, task, description=None, **kwargs):
+            seen.append(description)
+
+        def advance(self, task, n=1):
+            pass
+
+    @contextmanager
+    def recorder(enabled=True, **kwargs):
+        yield Recorder() if enabled else None
+
+    monkeypatch.setattr(runner, "progress_bar", recorder)
+    runner.run_cell("mean-pose", "mpii", pretrain="coco", store=tmp_path / "s", progress=True)
+    assert "mean-pose, fold 1/1: pre-training on 4 episodes of coco" in seen
+    assert "mean-pose, fold 1/1: predicting 5 episodes" in seen and "mean-pose: predict" in seen

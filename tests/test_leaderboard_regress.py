@@ -137,3 +137,18 @@ def test_published_records_come_from_committed_code():
     readme = (store.root.parent / "README.md").read_text()
     assert readme.count("made from uncommitted code") - 1 == len(dirty), dirty    # the intro names the mark once
     assert dirty == [], f"published records made from uncommitted code: {dirty}"
+
+
+def test_every_latency_shown_names_its_protocol(filled, tmp_path):
+    """The leaderboard says under each table how its latency column was measured, in the words `bench run` uses
+    for the same record."""
+    from bench.run.store import latency_protocol
+
+    build(filled, tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    rec = filled.get("fusion__aistpp__all__ekf__seed0")
+    note = f"latency: {latency_protocol(rec.latency)}"
+    assert note in text and "batch 1" in note and f"{rec.latency.warmup} warm-up calls" in note
+    import html
+
+    assert html.escape(note) in (tmp_path / "index.html").read_text()

@@ -120,3 +120,135 @@ def test_readme_counts_the_hostile_input_cases():
                           str(REPO / "tests" / "test_hostile_inputs.py")], capture_output=True, text=True, cwd=REPO)
     n = sum(1 for line in out.stdout.splitlines() if "::" in line)
     assert f"`tests/test_hostile_inputs.py`: {n} cases" in README
+
+
+def _subparsers():
+    """{"run": parser, "data info": parser, ...}: every subcommand of the CLI."""
+    import argparse
+
+    out = {}
+
+    def walk(parser, prefix):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, f"{prefix} {name}".strip())
+                return
+        out[prefix] = parser
+
+    walk(_parser(), "")
+    return out
+
+
+def test_the_command_table_names_every_option_of_each_help_and_nothing_else():
+    """The README's command table and `bench CMD --help` agree: the options of a command (all its rows together,
+    e.g. the three `export` formats) are exactly the ones its parser has."""
+    text = (REPO / "README.md").read_text()
+    rows = re.findall(r"^\| `bench ([^`]+)` \|", text, re.M)
+    parsers = _subparsers()
+    documented: dict[str, set[str]] = {}
+    for row in rows:
+        words = row.replace("\\|", "|").split()
+        name = next((f"{words[0]} {words[1]}" for _ in [0] if len(words) > 1 and f"{words[0]} {words[1]}" in parsers),
+                    words[0])
+        assert name in parsers, f"README row `bench {row}` names no command"
+        documented.setdefault(name, set()).update(re.findall(r"--[a-z][a-z-]*", row))
+    for name, parser in parsers.items():
+        assert name in documented, f"`bench {name}` is missing from the README's command table"
+        options = {o for a in parser._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
+        options -= {"--data-root"} if name == "data info" else set()        # --root's alias
+        assert documented[name] == options, (f"`bench {name}`: README {sorted(documented[name] - options)} not in "
+                                             f"--help; --help {sorted(options - documented[name])} not in README")
+
+
+# README commands the quick walk does not run (each is parsed, and each is run elsewhere), and why
+_NOT_RUN = {
+    "run dlsam-m4 ": "trains for minutes (the pre-training test runs the same path on a small config)",
+    "run mc-hrnet-am ": "trains for minutes",
+    "data verify": "regenerates every simulated set (tests/sim/test_revisions.py does)",
+    "suite smoke": "minutes; CI runs it (.ci/run)",
+    "compare leaderboards/results /tmp/new": "needs the smoke suite's store; CI runs it",
+    "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
+    "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
+}
+_REWRITES_COMMITTED = {"sweep-sensors"}      # run as written it rewrites leaderboards/analysis: run into a scratch --out
+_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "export", "data synth")
+
+
+def _readme_commands() -> list[tuple[str, str]]:
+    """``(command, comment)`` of every `bench` line in the README's code (fenced blocks and indented lines)."""
+    import re
+
+    out = []
+    for line in README.splitlines():
+        m = re.search(r"(?:^|&& )\.venv(?:-lerobot)?/bin/bench (.+)$", line.strip())
+        if m:
+            command, _, comment = m.group(1).partition("#")
+            out.append((command.strip(), comment.strip()))
+    return out
+
+
+def test_every_readme_command_parses_and_every_writing_one_says_where_it_writes():
+    import shlex
+
+    commands = _readme_commands()
+    assert len(commands) >= 10
+    parser = _parser()
+    for command, comment in commands:
+        args = shlex.split(command)
+        parser.parse_args(args)                                   # exits (a failure) on an unknown option
+        writes = args[0] in _WRITES and not (args[0] == "leaderboard" and "--print" in args)
+        if writes and not {"--store", "--out"} & set(args):
+            assert "leaderboards/analysis" in comment or "writes" in comment, \
+                f"`bench {command}` writes but names neither --store nor --out nor where it writes"
+
+
+def test_the_quick_readme_commands_run_as_written(tmp_path):
+    """Every README command that takes seconds runs and exits 0, with its store and output folders moved into a
+    scratch folder (so the committed store is never written)."""
+    import os
+    import shlex
+    import subprocess
+    import sys
+
+    ran = 0
+    for command, _ in _readme_commands():
+        if any(command.startswith(s) for s in _NOT_RUN):
+            continue
+        args = [a.replace("/tmp/", f"{tmp_path}/") for a in shlex.split(command)]
+        if command in _REWRITES_COMMITTED:
+            args += ["--out", str(tmp_path / "analysis")]
+        out = subprocess.run([sys.executable, "-m", "bench.cli", *args], capture_output=True, text=True,
+                             timeout=600, cwd=REPO, env={**os.environ, "COLUMNS": "120"})
+        assert out.returncode == 0, (command, out.stderr[-2000:])
+        ran += 1
+    assert ran >= 6
+
+
+def test_the_step_latency_table_is_the_committed_benchmark_run():
+    """The README's step-latency table shows the medians of `leaderboards/latency_baseline.json` (the benchmark
+    run `bench latency-check --update` stored) at the digits shown, and paper 001's figures as the benchmark
+    states them."""
+    import json
+    import sys
+
+    medians = json.loads((REPO / "leaderboards" / "latency_baseline.json").read_text())["median_ms"]
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        from test_step_latency import PAPER_MS
+    finally:
+        sys.path.remove(str(REPO / "benchmarks"))
+    block = README[README.index("| method | ours (ms) | paper 001 (ms) |"):]
+    lines = block.split("\n\n")[0].splitlines()[2:]                      # after the header and its rule
+    rows = [tuple(c.strip() for c in line.strip().strip("|").split("|")) for line in lines]
+    assert len(rows) == 6
+    for label, ours, paper in rows:
+        names = [n.strip() for n in label.split("(")[0].split("/")]
+        for name, shown in zip(names, ours.split("/")):
+            shown = shown.strip()
+            key = ("benchmarks/test_step_latency.py::test_skeleton_cnn_step" if name == "skeleton-cnn"
+                   else f"benchmarks/test_step_latency.py::test_fusion_step[{name}]")
+            digits = len(shown.split(".")[1]) if "." in shown else 0
+            assert f"{medians[key]:.{digits}f}" == shown, (name, shown, medians[key])
+        if paper.strip():
+            assert float(paper) == PAPER_MS[names[0]], (names[0], paper)

@@ -62,6 +62,8 @@ def test_refusals_name_the_problem(aistpp_episodes):
         sweep_sensors(aistpp_episodes, [EKF], dataset="aistpp", dataset_revision="r")
     with pytest.raises(ConfigError, match="--noise"):
         sweep_sensors(aistpp_episodes, [HoldLast], dataset="aistpp", dataset_revision="r", noise=(-0.01,))
+    with pytest.raises(ConfigError, match="in metres per axis: 2 m is not a body tracker's error"):
+        sweep_sensors(aistpp_episodes, [HoldLast], dataset="aistpp", dataset_revision="r", noise=(2.0,))
 
 
 def test_cli_writes_table_files_and_provenance(tmp_path, capsys):

@@ -9,9 +9,16 @@ from bench.core.errors import ConfigError
 
 
 def new_console():
+    """The console the commands print on. Piped (not a terminal) and with no ``COLUMNS`` set, it is 200 wide, so
+    tables keep every column and nothing is cut; in a terminal, the terminal's width."""
+    import os
+
     from rich.console import Console
 
-    return Console(highlight=False)
+    console = Console(highlight=False)
+    if not console.is_terminal and not os.environ.get("COLUMNS"):
+        return Console(highlight=False, width=200)
+    return console
 
 
 def escape(text: str) -> str:

@@ -33,13 +33,22 @@ def _cmd_compare(args) -> int:
     if args.json:
         print_json(diffs)
         return 0
-    table = Table("cell", "metric", "A", "B", "B - A", "better", "95% CIs", title=f"A = {args.a}   B = {args.b}")
+    console = new_console()
+    console.print(f"A = {escape(args.a)}\nB = {escape(args.b)}", soft_wrap=True)     # paths in full, never cut
+
+    def fmt(v):
+        return "–" if v is None else f"{v:.4g}"
+
+    cells: dict[str, list] = {}
     for d in diffs:
-        fmt = (lambda v: "–" if v is None else f"{v:.4g}")
-        overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
-        table.add_row(escape(d.cell), escape(f"{d.metric} ({d.unit})"), fmt(d.a), fmt(d.b), fmt(d.delta), d.better,
-                      overlap)
-    new_console().print(table)
+        cells.setdefault(d.cell, []).append(d)
+    for cell, rows in cells.items():                 # one table per cell, named above it in full
+        table = Table("metric", "A", "B", "B - A", "better", "95% CIs", title=escape(cell), title_justify="left")
+        table.columns[0].overflow = "fold"
+        for d in rows:
+            overlap = {True: "overlap", False: "[bold]disjoint[/bold]", None: "–"}[d.ci_overlap]
+            table.add_row(escape(f"{d.metric} ({d.unit})"), fmt(d.a), fmt(d.b), fmt(d.delta), d.better, overlap)
+        console.print(table)
     return 0
 
 

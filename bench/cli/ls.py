@@ -16,6 +16,7 @@ def _cmd_ls(args) -> int:
                          "default_split": t.default_split, "runnable": t.runnable} for t in TASKS.values()])
             return 0
         table = Table("task", "primary", "metrics", "default split", "status")
+        table.columns[2].overflow = "fold"          # every metric name in full, folded over lines
         for t in TASKS.values():
             table.add_row(t.name, t.primary, ", ".join(m.name for m in t.metrics), t.default_split,
                           "runnable" if t.runnable else "declared (not runnable yet)")
@@ -27,6 +28,7 @@ def _cmd_ls(args) -> int:
             print_json([{"name": e.name, "description": e.description} for e in reg.entries()])
             return 0
         table = Table("name", "description")
+        table.columns[0].no_wrap = True
         for e in reg.entries():
             table.add_row(e.name, e.description)
     new_console().print(table)

@@ -17,18 +17,28 @@ def _cmd_leaderboard(args) -> int:
     out = Path(args.out) if args.out else (store.root.parent if args.store is None else store.root / "leaderboards")
     console = new_console()
     if args.print:
-        from rich.console import Console
+        from rich import box
         from rich.table import Table
 
-        console = Console(highlight=False, width=max(console.width, 150))  # tables are wide; let them be
         tabs = tables(store, out)
         if not tabs:
             console.print("the store is empty: run `bench suite default` first")
         for t in tabs:
-            table = Table(*[c for c in t.columns if c != "record"], title=f"{t.task} on {t.dataset}")
-            for row in t.brief:        # the CI of the primary metric only; the files keep all of them
-                table.add_row(*(escape(c) for c in row))
-            console.print(table)
+            title = f"{t.task} on {t.dataset}"
+            widths = [max(len(c), *(len(r[i]) for r in t.brief)) + 2 for i, c in enumerate(t.brief_columns)]
+            if sum(widths) <= console.width:
+                table = Table(*t.brief_columns, title=title, box=box.SIMPLE_HEAD, pad_edge=False)
+                for row in t.brief:    # the CI of the primary metric only; the files keep all of them
+                    table.add_row(*(escape(c) for c in row))
+                console.print(table)
+                continue
+            # too wide for this terminal: one line per row, every value named, nothing cut
+            console.print(f"[bold]{escape(title)}[/bold] (one line per method; the full table: leaderboards/README.md)",
+                          soft_wrap=True)
+            for row in t.brief:
+                console.print("  " + escape("; ".join(f"{c}: {v}" for c, v in zip(t.brief_columns, row) if v != "–")),
+                              soft_wrap=True)
+            console.print()
         return 0
     written = build(store, out)
     console.print(f"wrote {len(written)} files under {out} from {store.root}")
@@ -77,7 +87,8 @@ def _cmd_regress(args) -> int:
 
 
 def add_parsers(sub) -> None:
-    lb = sub.add_parser("leaderboard", help="rebuild leaderboards/README.md and CSVs from the store")
+    lb = sub.add_parser("leaderboard", help="rebuild the leaderboards (README.md, index.html, one CSV per table, plots/) "
+                                            "from the store")
     lb.add_argument("--store", default=None)
     lb.add_argument("--out", default=None, help="output folder (default: leaderboards/ for the committed store, else STORE/leaderboards)")
     lb.add_argument("--print", action="store_true", help="print the tables instead of writing files")

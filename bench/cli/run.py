@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from bench.cli.common import (escape, json_flag, new_console, print_json, record_store, rel_path, seed_arg,
@@ -9,31 +10,39 @@ from bench.cli.common import (escape, json_flag, new_console, print_json, record
 from bench.core.errors import ConfigError
 
 
+_CATEGORY = re.compile(r"; category [^;]+")     # the per-category rows name their category: one note serves all
+
+
 def _metrics_table(record, title: str):
+    """The metrics of one record: every row names its metric in words (``mpjpe@100ms[dance]``) and points at
+    its protocol note, each note printed once; columns fit 80 characters."""
+    from rich import box
     from rich.table import Table
 
-    table = Table(title=title)
+    table = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False)
     for col in ("metric", "value", "95% CI", "n", "unit"):
         table.add_column(col, no_wrap=True)
     protocols: list[str] = []
     for m in record.metrics:
-        if m.protocol not in protocols:
-            protocols.append(m.protocol)
+        note = _CATEGORY.sub("", m.protocol)
+        if note not in protocols:
+            protocols.append(note)
         ci = f"[{m.ci_low:.4f}, {m.ci_high:.4f}]" if m.ci_low is not None else "–"
-        mark = "*" * (protocols.index(m.protocol) + 1)
-        table.add_row(m.name + mark, f"{m.value:.4f}", ci, str(m.n), m.unit)
+        table.add_row(escape(f"{m.name} ({protocols.index(note) + 1})"), f"{m.value:.4f}", escape(ci), str(m.n),
+                      escape(m.unit))
     if record.latency is not None:
         lat = record.latency
         table.add_row("latency p50 / p95", f"{lat.p50_ms:.3f} / {lat.p95_ms:.3f}", "–",
                       str(lat.iterations), "ms")
-    notes = ["*" * (i + 1) + " " + p for i, p in enumerate(protocols)]
+    notes = [f"({i + 1}) {p}" for i, p in enumerate(protocols)]
     units = sorted({m.unit_of_analysis for m in record.metrics if m.unit_of_analysis})
     if units:
         notes.append(f"n: number of bootstrap units ({', '.join(units)})")
     if record.latency is not None:
-        notes.append(f"latency: {record.latency.what}, {record.latency.warmup} warm-up calls, "
-                     f"{record.latency.threads} thread(s)")
-    table.caption = "\n".join(notes)
+        from bench.run.store import latency_protocol
+
+        notes.append(f"latency ({record.latency.what}): {latency_protocol(record.latency)}")
+    table.caption = escape("\n".join(notes))
     table.caption_justify = "left"
     return table
 
@@ -58,11 +67,11 @@ def _run_one(cell, args, console) -> int:
     if k.pretrain:
         title += f", pre-trained on {k.pretrain.dataset}"
     if result.skipped:
-        console.print(f"[dim]skipped {title}: the store already holds this cell ({result.path}); "
-                      f"--force runs it again[/dim]")
+        console.print(f"[dim]skipped {escape(title)}: the store already holds this cell ({escape(str(result.path))}); "
+                      f"--force runs it again[/dim]", soft_wrap=True)
     console.print(_metrics_table(result.record, title))
     if not result.skipped:
-        console.print(f"record: {rel_path(result.path)}")
+        console.print(f"record: {escape(rel_path(result.path))}", soft_wrap=True)   # a path is never wrapped
     return 0
 
 

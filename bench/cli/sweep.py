@@ -36,14 +36,19 @@ def _cmd_sweep_sensors(args) -> int:
 def add_parsers(sub) -> None:
     sw = sub.add_parser("sweep-sensors", help="fusion: re-simulate the delayed stream over noise levels and "
                                              "find where each filter stops beating hold-last")
-    sw.add_argument("--dataset", default="aistpp")
+    sw.add_argument("--dataset", default="aistpp", help="a fusion dataset (default: %(default)s)")
     sw.add_argument("--split", default=None, help="take the test episodes of this split (default: every episode)")
     sw.add_argument("--data-root", default=None)
-    sw.add_argument("--methods", default="hold-last,ekf,ekf-ca", help="training-free fusion methods, comma-separated")
-    sw.add_argument("--reference", default="hold-last")
+    sw.add_argument("--methods", default="hold-last,ekf,ekf-ca",
+                    help="training-free fusion methods, comma-separated (default: %(default)s)")
+    sw.add_argument("--reference", default="hold-last",
+                    help="the method the others must beat, one of --methods (default: %(default)s)")
     sw.add_argument("--noise", default="0.0025,0.005,0.01,0.015,0.02,0.03,0.05",
-                    help="white noise of the phone stream, metres per axis, comma-separated")
-    sw.add_argument("--drift", default="0,0.01,0.02", help="AR(1) drift of the phone stream, metres per axis")
-    sw.add_argument("--seeds", default="0,1,2")
-    sw.add_argument("--out", default="leaderboards/analysis", help="folder for fusion_sensors.{csv,json,png}")
+                    help="white noise of the phone stream, METRES per axis, comma-separated (default: %(default)s); "
+                         "the report shows centimetres")
+    sw.add_argument("--drift", default="0,0.01,0.02",
+                    help="AR(1) drift of the phone stream, METRES per axis (default: %(default)s)")
+    sw.add_argument("--seeds", default="0,1,2", help="simulation seeds, comma-separated (default: %(default)s)")
+    sw.add_argument("--out", default="leaderboards/analysis",
+                    help="folder for fusion_sensors.{csv,json,png} (default: %(default)s, the committed analysis)")
     sw.set_defaults(fn=_cmd_sweep_sensors)

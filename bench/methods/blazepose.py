@@ -27,9 +27,11 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 import threading
 import weakref
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -137,6 +139,37 @@ def crop_square(img: np.ndarray, box: np.ndarray, margin: float, size: int) -> t
 
 
 
+_NATIVE_LOGS = "BENCH_NATIVE_LOGS"     # set to 1 to see MediaPipe's and LiteRT's own log lines
+_told = [False]                        # the one-line summary is printed once per process
+
+
+@contextmanager
+def _native_logs_set_aside():
+    """MediaPipe's C++ runtime writes its INFO and WARNING lines (about 80 per model load: "Sparsity tensors may
+    not yet be fully supported", XNNPACK, alignment notes) straight to file descriptor 2. While the block runs
+    they go to a temporary file; afterwards one line says how many there were and how to see them. Python's own
+    errors still surface as exceptions."""
+    if os.environ.get(_NATIVE_LOGS):
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            n = sum(1 for _ in sink)
+    if n and not _told[0]:
+        _told[0] = True
+        print(f"blazepose: MediaPipe's runtime logged {n} INFO/WARNING lines (set aside; {_NATIVE_LOGS}=1 shows "
+              "them)", file=sys.stderr)
+
+
 class BlazePose(Method):
     """MediaPipe BlazePose (full), top-down in each person box; real pretrained weights, no training."""
 
@@ -193,16 +226,17 @@ class BlazePose(Method):
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         image_lm = None
         out = []
-        try:
-            for ep in episodes:
-                if self._video_mode(ep):
-                    out.append(self._predict_episode(ep, None))
-                else:
-                    image_lm = image_lm or self._landmarker(video=False)
-                    out.append(self._predict_episode(ep, image_lm))
-        finally:
-            if image_lm is not None:
-                image_lm.close()
+        with _native_logs_set_aside():
+            try:
+                for ep in episodes:
+                    if self._video_mode(ep):
+                        out.append(self._predict_episode(ep, None))
+                    else:
+                        image_lm = image_lm or self._landmarker(video=False)
+                        out.append(self._predict_episode(ep, image_lm))
+            finally:
+                if image_lm is not None:
+                    image_lm.close()
         return out
 
     def _predict_episode(self, ep: Episode, image_lm: Any) -> Prediction:
@@ -253,7 +287,8 @@ class BlazePose(Method):
             box = b[ok[0]] if ok.size else None
         if box is None:
             box = np.array([0.0, 0.0, img.shape[1], img.shape[0]])
-        lm = self._landmarker(video=False)
+        with _native_logs_set_aside():
+            lm = self._landmarker(video=False)
         margin, size = self.config.box_margin, int(self.config.crop_size)
 
         def step() -> object:

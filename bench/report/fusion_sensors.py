@@ -23,6 +23,8 @@ from bench.core.errors import ConfigError
 from bench.core.progress import progress_bar
 from bench.core.types import Episode
 
+MAX_SENSOR_ERROR_M = 1.0   # a larger noise or drift is a unit mistake (centimetres given as metres)
+
 __all__ = ["SweepResult", "sweep_sensors", "crossovers", "write_outputs", "print_report", "DEFAULT_NOISE", "DEFAULT_DRIFT"]
 
 DEFAULT_NOISE = (0.0025, 0.005, 0.01, 0.015, 0.02, 0.03, 0.05)   # metres per axis, white
@@ -83,6 +85,9 @@ def sweep_sensors(episodes: Sequence[Episode], method_classes: Sequence[type[Met
     for label, values in (("noise", noise), ("drift", drift)):
         if not values or any(not np.isfinite(v) or v < 0 for v in values):
             raise ConfigError(f"--{label} needs one or more non-negative numbers (metres per axis), got {values}")
+        if any(v > MAX_SENSOR_ERROR_M for v in values):
+            raise ConfigError(f"--{label} is in metres per axis: {max(values):g} m is not a body tracker's error "
+                              f"(at most {MAX_SENSOR_ERROR_M:g} m); give e.g. 0.02 for 2 cm")
     if not seeds:
         raise ConfigError("sweep-sensors needs at least one seed")
     # a dataset's own recorded streams (the D-LSAM release's IOBT and TDPT) would be used as they are by the task,

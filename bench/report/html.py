@@ -87,7 +87,8 @@ def render_html(tables: Sequence, plots: dict, claims_html: dict[str, str], out_
                 else:
                     cells.append(f"<td>{e(v)}</td>")
             parts.append("<tr>" + "".join(cells) + "</tr>")
-        parts.append(f'</tbody></table></div><p class="note"><a href="{e(t.slug)}.csv">CSV</a></p>')
+        parts.append("</tbody></table></div>" + "".join(f'<p class="note">{e(n)}</p>' for n in t.notes)
+                     + f'<p class="note"><a href="{e(t.slug)}.csv">CSV</a></p>')
         imgs = plots.get((t.task, t.dataset), [])
         if imgs:
             parts.append('<div class="plots">' + "".join(

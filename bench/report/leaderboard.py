@@ -32,8 +32,9 @@ class Table:
     columns: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]      # formatted cells, ranked
     csv: str                               # machine-readable version (full precision)
-    brief: tuple[tuple[str, ...], ...]     # the rows as a terminal shows them: the CI of the first (primary)
-                                           # metric only, no record column
+    notes: tuple[str, ...]                 # what the table's columns measure, shown under it (latency protocol)
+    brief_columns: tuple[str, ...]         # what a terminal shows (``--print``): the task's declared metrics, the
+    brief: tuple[tuple[str, ...], ...]     # CI of the first (primary) only, no per-category columns, no record
 
     @property
     def slug(self) -> str:
@@ -91,8 +92,11 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
             cells.append((label, record, first, by_metric, sort_value))
         sign = 1.0 if direction == "lower" else -1.0
         cells.sort(key=lambda c: (sign * c[4], c[0]))
-        columns = ("rank", "method", *[f"{m} ({group.loc[group['metric'] == m, 'unit'].iloc[0]})" for m in present],
-                   "n", "latency p50 / p95 (ms)", "params / FLOPs", "data", "record")
+        header = {m: f"{m} ({group.loc[group['metric'] == m, 'unit'].iloc[0]})" for m in present}
+        columns = ("rank", "method", *[header[m] for m in present], "n", "latency p50 / p95 (ms)", "params / FLOPs",
+                   "data", "record")
+        shown = [m for m in present if m in declared]       # per-category and per-tempo values: in the files
+        brief_columns = ("rank", "method", *[header[m] for m in shown], *columns[-5:-1])
         rows, brief = [], []
         csv_buf = io.StringIO()
         csv_buf.write(",".join(["rank", "method", "preset", "pretrain", "split", "seed", "metric", "value", "ci_low", "ci_high", "n",
@@ -116,8 +120,9 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                 data += "; made from uncommitted code"
             link = os.path.relpath(store.root / record, out_dir)
             rows.append((str(rank), label, *metric_cells, str(n), lat, cx, data, f"[json]({link})"))
-            brief.append((str(rank), label, *metric_cells[:1],
-                          *(_fmt(by_metric[m].value, digits) if m in by_metric else "–" for m in present[1:]),
+            brief.append((str(rank), label,
+                          *(cell if m == present[0] else _fmt(by_metric[m].value, digits) if m in by_metric else "–"
+                            for m, cell in zip(present, metric_cells) if m in shown),
                           str(n), lat, cx, data))
             for m in present:
                 if m not in by_metric:
@@ -129,7 +134,9 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                     r.n, r.unit, _csv_num(first["latency_p50_ms"]), _csv_num(first["latency_p95_ms"]),
                     _csv_num(first["params"]), _csv_num(first["flops"]), str(bool(first["synthetic"])).lower(), link,
                 )) + "\n")
-        out.append(Table(task, dataset, columns, tuple(rows), csv_buf.getvalue(), tuple(brief)))
+        protocols = sorted({p for p in group["latency_protocol"] if p})
+        notes = tuple(f"latency: {p}" for p in protocols)
+        out.append(Table(task, dataset, columns, tuple(rows), csv_buf.getvalue(), notes, brief_columns, tuple(brief)))
     for task in TASKS:                       # the sections a task asks for beside its tables
         section = task_impl(task).complexity
         cx = None if section is None else _complexity_table(store, out_dir, task, section)
@@ -190,7 +197,8 @@ def _complexity_table(store: Store, out_dir: Path, task: str, section: Complexit
         rows.append((str(rank), method, f"{params / 1e6:.2f}", f"{flops / 1e9:.2f}", size,
                      _fmt(None if pp is None else pp / 1e6, 2), _fmt(pf, 2), ours, paper, f"[json]({link})"))
         csv.write(",".join((method, size, repr(params), repr(flops), _csv_num(pp), _csv_num(pf), link)) + "\n")
-    return Table(task, "model complexity", columns, tuple(rows), csv.getvalue(), tuple(r[:-1] for r in rows))
+    return Table(task, "model complexity", columns, tuple(rows), csv.getvalue(), (), columns[:-1],
+                 tuple(r[:-1] for r in rows))
 
 
 def _csv_num(x) -> str:
@@ -262,7 +270,7 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
         parts.append(f"## {task}\n\n{spec.description}. Primary metric: `{spec.primary}`.\n")
         for t in by_task[task]:
             parts.append(f"### {t.task} on {t.dataset}\n\n" + _md_table(t.columns, t.rows)
-                         + f"\nCSV: [{t.slug}.csv]({t.slug}.csv)\n")
+                         + "".join(f"\n{n}\n" for n in t.notes) + f"\nCSV: [{t.slug}.csv]({t.slug}.csv)\n")
             for img in (plots or {}).get((t.task, t.dataset), []):
                 rel = img.relative_to(out_dir) if out_dir is not None else img
                 parts.append(f"![{img.stem}]({rel})\n")

@@ -238,16 +238,29 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     test_eps: list[Episode] = []
     preds: list[Prediction] = []
     pre = _prepared_pretrain(plan, seed)
+    n_folds = len(plan.folds)
     with progress_bar(progress) as bar:
-        for train, test in plan.folds:  # one model per fold: cross-validation never lets a model see its test subject
+        folds = bar.add_task(f"{method_cls.name}: {n_folds} fold(s)", total=n_folds) if bar is not None else None
+
+        def stage(k: int, what: str) -> None:      # what the cell is doing now, with the elapsed time beside it
+            if bar is not None:
+                bar.update(folds, description=f"{method_cls.name}, fold {k}/{n_folds}: {what}")
+
+        for k, (train, test) in enumerate(plan.folds, start=1):
+            # one model per fold: cross-validation never lets a model see its test subject
             model = method_cls(plan.config, seed=seed)
             if pre is not None:
+                stage(k, f"pre-training on {len(plan.pretrain)} episodes of {plan.key.pretrain.dataset}")
                 model.pretrain(pre, plan.task)
             if train:
+                stage(k, f"training on {len(train)} episodes")
                 model.fit(impl.prepare(train, seed), plan.task)
+            stage(k, f"predicting {len(test)} episodes")
             fold_eps = impl.prepare(test, seed)
             preds.extend(_predict(model, fold_eps, bar))
             test_eps.extend(fold_eps)
+            if bar is not None:
+                bar.advance(folds)
     metrics = impl.score(test_eps, preds, seed)
     extras = impl.extras(test_eps, preds)
 

@@ -33,7 +33,7 @@ from bench.core.files import atomic_write_bytes
 from bench.core.hashing import bytes_hash
 from bench.core.paths import LEADERBOARDS
 
-__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "record_to_json", "record_from_json", "read_record",
+__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "latency_protocol", "record_to_json", "record_from_json", "read_record",
            "remove_stale_temporaries"]
 
 SCHEMA_VERSION = 1
@@ -84,6 +84,13 @@ def cell_stem(task: str, dataset: str, split: str, method: str, seed: int, *, pr
         name, _, split_ = pretrain.partition(":")
         stem += f"__pre-{name}" + (f"-{split_}" if split_ else "")
     return stem
+
+
+def latency_protocol(lat: LatencyStats) -> str:
+    """How a record's latency was measured, in words (shown wherever its numbers are)."""
+    return (f"p50 / p95 over {lat.iterations} timed calls after {lat.warmup} warm-up calls of one real-time step "
+            f"(the method's latency_step: its per-frame work, no data loading), batch 1, {lat.threads} thread(s), "
+            f"timed when the cell ran")
 
 
 def record_to_json(record: RunRecord) -> str:
@@ -326,12 +333,13 @@ class Store:
                     "direction": m.direction, "unit": m.unit,
                     "latency_p50_ms": rec.latency.p50_ms if rec.latency else None,
                     "latency_p95_ms": rec.latency.p95_ms if rec.latency else None,
+                    "latency_protocol": latency_protocol(rec.latency) if rec.latency else "",
                     "params": rec.complexity.get("params"), "flops": rec.complexity.get("flops"),
                     "preset": k.preset or "", "pretrain": k.pretrain.dataset if k.pretrain else "",
                     "pretrain_synthetic": bool(k.pretrain and k.pretrain.synthetic),
                 })
         columns = ["record", "task", "dataset", "dataset_revision", "split", "method", "method_version", "seed",
                    "synthetic", "metric", "value", "ci_low", "ci_high", "n", "direction", "unit",
-                   "latency_p50_ms", "latency_p95_ms", "params", "flops", "preset", "pretrain",
+                   "latency_p50_ms", "latency_p95_ms", "latency_protocol", "params", "flops", "preset", "pretrain",
                    "pretrain_synthetic"]
         return pd.DataFrame(rows, columns=columns)

@@ -156,3 +156,16 @@ def test_pose_tracker_on_blazepose_poses_with_the_gt_joints_hidden(coco_run):
     tracker = PoseTracker(PoseTrackerConfig.blazepose())
     (tracked,) = tracker.predict([ep])
     assert tracked.joints2d.shape[0] == 1 and (tracked.track_ids[0] >= 0).sum() >= 1
+
+
+def test_mediapipes_own_log_lines_are_set_aside(tmp_path):
+    """MediaPipe's C++ runtime prints dozens of INFO/WARNING lines per model load; a run shows one line instead."""
+    import os
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-m", "bench.cli", "run", "blazepose", "coco", "--limit", "1", "--store",
+                          str(tmp_path / "s")], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "COLUMNS": "200"})
+    assert out.returncode == 0, out.stderr
+    assert "Sparsity tensors" not in out.stderr
+    assert out.stderr.count("MediaPipe's runtime logged") == 1
