@@ -56,8 +56,12 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -m slow
 
+# the benchmarks, one run: figures and provenance to leaderboards/performance.json, then the README's Performance
+# section regenerated from that file (a benchmark below its floor fails the run, and nothing is written)
 bench: $(STAMP)
-	$(PY) -m pytest benchmarks --benchmark-only -p no:cacheprovider
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest benchmarks --benchmark-only -p no:cacheprovider -s \
+		--perf-json leaderboards/performance.json
+	$(PY) -m bench.report.performance
 
 regress: $(STAMP)
 	$(BENCH) regress

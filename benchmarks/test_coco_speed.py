@@ -7,8 +7,11 @@ with noise, a false positive on every other image). All three libraries must giv
 (b) the whole command ``python -m bench.report.score coco-keypoints GT RES`` vs a whole pycocotools script
     (COCO(gt), loadRes, evaluate, accumulate, summarize), both as subprocesses.
 
-Run: ``.venv/bin/python -m pytest benchmarks/test_coco_speed.py --benchmark-only -s``. Ratios are printed and kept
-in the benchmark's ``extra_info``; the goals are >= 20x (pycocotools), >= 5x (faster-coco-eval), >= 4x (command).
+(c) how the cost grows: ``evaluate_keypoints`` on 500, 5,000 and 50,000 images of the same kind (in-process),
+    and the whole command on 500 and 5,000 images.
+
+Run: ``.venv/bin/python -m pytest benchmarks/test_coco_speed.py --benchmark-only -s``. Ratios are printed and stated
+through the ``perf`` fixture; the goals are >= 20x (pycocotools), >= 5x (faster-coco-eval), >= 10x (command).
 """
 
 from __future__ import annotations
@@ -45,11 +48,11 @@ e.evaluate(); e.accumulate(); e.summarize()
 """
 
 
-def _synthetic(seed: int = 0) -> tuple[dict, list[dict]]:
+def _synthetic(seed: int = 0, n_images: int = N_IMAGES) -> tuple[dict, list[dict]]:
     rng = np.random.default_rng(seed)
     images, anns, res = [], [], []
     sig = np.array([.26, .25, .25, .35, .35, .79, .79, .72, .72, .62, .62, 1.07, 1.07, .87, .87, .89, .89]) / 10
-    for i in range(N_IMAGES):
+    for i in range(n_images):
         img_id = i + 1
         images.append({"id": img_id, "width": 640, "height": 480, "file_name": f"{img_id:012d}.jpg"})
         for _ in range(PERSONS):
@@ -118,7 +121,7 @@ def _run_fce(g, d):
     return e
 
 
-def test_evaluation_speed(benchmark, best_of, files: tuple[Path, Path]) -> None:
+def test_evaluation_speed(benchmark, perf, best_of, files: tuple[Path, Path]) -> None:
     gt_path, res_path = files
     gt = load_coco_keypoints_gt(gt_path)
     dets = load_coco_keypoint_results(res_path, gt)
@@ -148,10 +151,16 @@ def test_evaluation_speed(benchmark, best_of, files: tuple[Path, Path]) -> None:
           f"\n  bench.metrics.coco       {t_ours * 1e3:8.1f} ms"
           f"\n  pycocotools 2.0.11       {t_pycoco * 1e3:8.1f} ms   ratio {r_py:6.1f}x (goal >= 20x)"
           f"\n  faster-coco-eval 1.8.0   {t_fce * 1e3:8.1f} ms   ratio {r_fce:6.1f}x (goal >= 5x)")
-    assert r_py > 1 and r_fce > 1
+    what = f"`evaluate_keypoints`, {N_IMAGES:,} images x {PERSONS} persons ({len(dets.score):,} detections), in-process"
+    perf.figure("scoring.coco_vs_pycocotools", r_py, unit="x", goal=20.0, floor=10.0, section="scoring",
+                what=what, reference=f"pycocotools 2.0.11 evaluate()+accumulate(): {t_pycoco * 1e3:,.0f} ms",
+                detail={"ours_ms": t_ours * 1e3})
+    perf.figure("scoring.coco_vs_faster_coco_eval", r_fce, unit="x", goal=5.0, floor=2.5, section="scoring",
+                what=what, reference=f"faster-coco-eval 1.8.0 evaluate()+accumulate(): {t_fce * 1e3:,.0f} ms",
+                detail={"ours_ms": t_ours * 1e3})
 
 
-def test_whole_command_speed(benchmark, best_of, files: tuple[Path, Path], tmp_path: Path) -> None:
+def test_whole_command_speed(benchmark, perf, best_of, files: tuple[Path, Path], tmp_path: Path) -> None:
     gt_path, res_path = files
     script = tmp_path / "pycoco_score.py"
     script.write_text(PYCOCO_SCRIPT)
@@ -173,5 +182,34 @@ def test_whole_command_speed(benchmark, best_of, files: tuple[Path, Path], tmp_p
     benchmark.extra_info.update(t_ours_s=t_ours, t_pycocotools_script_s=t_ref, ratio=ratio)
     print(f"\nwhole command (load + evaluate + summary, subprocess, best of runs):"
           f"\n  python -m bench.report.score    {t_ours * 1e3:8.1f} ms"
-          f"\n  pycocotools script       {t_ref * 1e3:8.1f} ms   ratio {ratio:6.1f}x (goal >= 4x)")
-    assert ratio > 1
+          f"\n  pycocotools script       {t_ref * 1e3:8.1f} ms   ratio {ratio:6.1f}x (goal >= 10x)")
+    perf.figure("scoring.coco_command_vs_pycocotools", ratio, unit="x", goal=10.0, floor=4.0, section="scoring",
+                what=f"the whole `bench score coco-keypoints` command (start-up, load, evaluate, summary), "
+                     f"{N_IMAGES:,} images, subprocess",
+                reference=f"a pycocotools script (load, evaluate, accumulate, summarize): {t_ref * 1e3:,.0f} ms",
+                detail={"ours_ms": t_ours * 1e3})
+
+
+def test_growth(benchmark, perf, best_of, tmp_path: Path) -> None:
+    """Time against size: evaluation in-process for 500 / 5,000 / 50,000 images, the whole command for 500 and
+    5,000 (same synthetic kind as above, each size seeded on its own)."""
+    sizes, eval_s, cmd_sizes, cmd_s = (500, 5000, 50000), [], (500, 5000), []
+    for n in sizes:
+        gt_json, res_json = _synthetic(seed=n, n_images=n)
+        gt_path, res_path = tmp_path / f"gt{n}.json", tmp_path / f"res{n}.json"
+        gt_path.write_text(json.dumps(gt_json))
+        res_path.write_text(json.dumps(res_json))
+        gt = load_coco_keypoints_gt(gt_path)
+        dets = load_coco_keypoint_results(res_path, gt)
+        eval_s.append(best_of(lambda: evaluate_keypoints(gt, dets), 3))
+        if n in cmd_sizes:
+            cmd = [sys.executable, "-m", "bench.report.score", "coco-keypoints", str(gt_path), str(res_path)]
+            cmd_s.append(best_of(lambda: subprocess.run(cmd, cwd=ROOT, capture_output=True, check=True), 3))
+    benchmark.pedantic(lambda: None, rounds=1, iterations=1)     # timed above, best of 3 each
+    if benchmark.stats is None:
+        return
+    perf.table("scoring.coco_growth", what="`evaluate_keypoints` (in-process) time against size", size="images",
+               sizes=sizes, seconds=eval_s, section="scoring")
+    perf.table("scoring.coco_command_growth", what="the whole `bench score coco-keypoints` command against size "
+               "(includes about 0.2 s of interpreter and import start-up)", size="images", sizes=cmd_sizes,
+               seconds=cmd_s, section="scoring", growth="linear plus a constant start-up")

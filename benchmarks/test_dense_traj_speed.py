@@ -38,7 +38,7 @@ def video() -> list[np.ndarray]:
     return [np.ascontiguousarray(f[..., ::-1]) for f in frames[:90]]
 
 
-def test_online_mode_fps(benchmark, video):
+def test_online_mode_fps(benchmark, perf, video):
     """The on-line system (activity detector + classifier, small config) streaming 320x240 frames."""
     from dataclasses import replace
 
@@ -59,10 +59,14 @@ def test_online_mode_fps(benchmark, video):
     print(f"\ndense-traj on-line mode : {res['fps']:6.1f} input fps at 320x240, detections {res['detections']} "
           f"| paper 002: ~{PAPER_FPS:.0f} fps (Intel i7)")
     assert res["fps"] > 0
+    perf.figure("video.dense_traj_online_system", res["fps"], unit="fps", floor=None, section="video",
+                what="dense trajectories, the on-line system (activity detector + classifier, small config), "
+                     "320x240 input",
+                reference=f"paper 002: ~{PAPER_FPS:.0f} fps on an Intel i7, frames halved in space and time")
 
 
 @pytest.mark.parametrize("name", list(CONFIGS))
-def test_dense_traj_fps(benchmark, name, video):
+def test_dense_traj_fps(benchmark, perf, name, video):
     cfg = CONFIGS[name]
     assert video[0].shape[:2] == (240, 320)
 
@@ -81,3 +85,8 @@ def test_dense_traj_fps(benchmark, name, video):
                                  "what": f"dense-traj {name}: feature extraction, 320x240 input"})
     print(f"\ndense-traj {name:14s}: {fps:6.1f} input fps at 320x240 ({n_traj} trajectories) "
           f"| paper 002: ~{PAPER_FPS:.0f} fps on-line (Intel i7)")
+    settings = {"online": "the paper's on-line setting (160x120, every 2nd frame, one scale), extraction only",
+                "native-1scale": "every 320x240 frame, one scale", "full": "every 320x240 frame, `full()` scales"}
+    perf.figure(f"video.dense_traj_{name}", fps, unit="fps", floor=None, section="video",
+                what=f"dense-trajectory extraction, {settings[name]}, 320x240 input ({n_traj} trajectories)",
+                reference=f"paper 002: ~{PAPER_FPS:.0f} fps on-line (Intel i7)")

@@ -41,14 +41,18 @@ def report():
             print(f"  {name:<12} {ms:10.2f} ms   {what}{paper}")
 
 
-def _time(benchmark, name: str, what: str, fn, rounds: int, warmup: int):
+def _time(benchmark, perf, name: str, what: str, fn, rounds: int, warmup: int):
     """Median of ``rounds`` calls of ``fn`` after ``warmup``; returns ``fn``'s result."""
     benchmark.extra_info["what"] = f"{name}: {what}"
     if name in PAPER:
         benchmark.extra_info["paper"] = PAPER[name]
     out = benchmark.pedantic(fn, rounds=rounds, warmup_rounds=warmup, iterations=1)
     if benchmark.stats is not None:             # None under --benchmark-disable (one plain call)
-        MEASURED[name] = (benchmark.stats.stats.median * 1000.0, what)
+        ms = benchmark.stats.stats.median * 1000.0
+        MEASURED[name] = (ms, what)
+        perf.figure(f"vision.{name}", ms, unit="ms", better="lower", floor=None, section="vision",
+                    what=f"`{name}`: {what}, median of {rounds}",
+                    reference=f"paper 000: no timing ({PAPER[name]})" if name in PAPER else "paper: no timing")
     return out
 
 
@@ -72,13 +76,13 @@ def _forward(method: str):
 
 @pytest.mark.parametrize("method, rounds, warmup", [("mc-hrnet-am", 20, 2), ("hrnet-w32", 10, 1),
                                                     ("detr-cmac", 3, 0)])   # the full DETR: ~9 s a forward
-def test_full_model_forward(benchmark, method, rounds, warmup):
+def test_full_model_forward(benchmark, perf, method, rounds, warmup):
     step, shape, params = _forward(method)
     what = f"full config, input {shape[2]}x{shape[3]} px (h x w), {params:.2f} M params (ours)"
-    assert _time(benchmark, method, what, step, rounds, warmup) is not None
+    assert _time(benchmark, perf, method, what, step, rounds, warmup) is not None
 
 
-def test_blazepose_landmarker(benchmark):
+def test_blazepose_landmarker(benchmark, perf):
     pytest.importorskip("mediapipe")
     import numpy as np
 
@@ -94,5 +98,5 @@ def test_blazepose_landmarker(benchmark):
     joints, _ = step()
     assert np.isfinite(joints[:, :2]).any(), "no pose found in the sample crop: we would time the detector alone"
     crop = model.config.crop_size
-    _time(benchmark, "blazepose", f"MediaPipe PoseLandmarker full, IMAGE mode, one {crop}x{crop} crop", step,
+    _time(benchmark, perf, "blazepose", f"MediaPipe PoseLandmarker full, IMAGE mode, one {crop}x{crop} crop", step,
           30, 3)

@@ -158,3 +158,36 @@ def test_recorded_streams_are_used_with_the_protocol_delay(aistpp_episodes):
     np.testing.assert_allclose(prepared[0].stream("full").joints[10], ep.joints3d[20] + 0.002)
     np.testing.assert_allclose(prepared[0].stream("upper").joints, ep.joints3d[::2, :13] + 0.001)
     assert np.isfinite(prepared[0].stream("full").joints).all()
+
+
+@pytest.mark.parametrize("method", ["ekf", "ekf-ca"])
+def test_closed_form_propagation_equals_re_running_the_filter(default_run, method):
+    """The Kalman filters' present pose comes from a closed-form map of the lagged state in steady state; it
+    equals re-running the filter through the buffered frames (the reference) to 1e-9 m on whole episodes, also
+    with dropouts in both streams (where the loop re-runs the filter itself), and the map is used."""
+    from bench.methods.fusion_common import fusion_inputs
+    from bench.methods.registry import methods
+
+    _, eps, _ = default_run
+    rng = np.random.default_rng(3)
+    holed = []
+    for ep in eps:
+        up, full = ep.stream("upper"), ep.stream("full")
+        uj, fj = up.joints.copy(), full.joints.copy()
+        uj[rng.random(uj.shape[:2]) < 0.03] = np.nan            # 3 % of real-time joints dropped
+        fj[rng.random(fj.shape[0]) < 0.05] = np.nan             # 5 % of full-body frames lost
+        holed.append(replace(ep, id=ep.id + "-holed", streams=(replace(up, joints=uj), replace(full, joints=fj))))
+    cls = methods.get(method)
+    reference = cls()
+    reference.reprocess = True
+    for ep in [*eps, *holed]:
+        ours, ref = cls().predict([ep])[0].joints3d, reference.predict([ep])[0].joints3d
+        assert np.array_equal(np.isnan(ours), np.isnan(ref))
+        np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-9, equal_nan=True)
+    loop = cls()._loop(fusion_inputs(eps[1]))
+    for k in range(250):                                     # the covariance reaches its fixed point
+        loop.step(k)
+    loop.map_hits = loop.map_misses = 0
+    for k in range(250, eps[1].num_frames):
+        loop.step(k)
+    assert loop.map_misses == 0 and loop.map_hits == eps[1].num_frames - 250, "steady state reuses the map"

@@ -152,3 +152,39 @@ def test_every_latency_shown_names_its_protocol(filled, tmp_path):
     import html
 
     assert html.escape(note) in (tmp_path / "index.html").read_text()
+
+
+def test_a_leaderboard_build_reads_each_record_once(tmp_path, monkeypatch):
+    """`bench leaderboard` parses every record file once per build (tables, complexity, plots and the page all
+    come from the one parse), and a record replaced on disk is parsed again."""
+    import shutil
+
+    from bench.run import store as store_mod
+    from bench.run.store import DEFAULT_STORE, Store
+
+    shutil.copytree(DEFAULT_STORE, tmp_path / "store")
+    reads: list[str] = []
+    real = store_mod.read_record
+    monkeypatch.setattr(store_mod, "read_record", lambda p: reads.append(Path(p).name) or real(p))
+    store = Store(tmp_path / "store")
+    build(store, tmp_path / "out")
+    names = sorted(p.name for p in store.records_dir.glob("*.json"))
+    assert sorted(reads) == names, "each record parsed exactly once"
+    target = store.records_dir / names[0]
+    data = target.read_bytes()
+    target.unlink()
+    target.write_bytes(data)                    # a new file (new inode) with the same name
+    reads.clear()
+    store.records()
+    assert reads == [names[0]]
+
+
+def test_the_leaderboard_states_each_cells_run_time_from_its_record(filled, tmp_path):
+    build(filled, tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    section = text[text.index("## Time per cell"):]
+    recs = filled.records()
+    for path, rec in recs:
+        assert f"| {path.stem} | {rec.provenance['wall_time_s']:,.1f} |" in section
+    total = sum(r.provenance["wall_time_s"] for _, r in recs)
+    assert f"{len(recs)} cells, {total / 60:,.1f} minutes in all" in section

@@ -225,30 +225,19 @@ def test_the_quick_readme_commands_run_as_written(tmp_path):
     assert ran >= 6
 
 
-def test_the_step_latency_table_is_the_committed_benchmark_run():
-    """The README's step-latency table shows the medians of `leaderboards/latency_baseline.json` (the benchmark
-    run `bench latency-check --update` stored) at the digits shown, and paper 001's figures as the benchmark
-    states them."""
-    import json
-    import sys
+def test_the_performance_renderer_says_goals_met_and_missed():
+    from bench.report.performance import render
 
-    medians = json.loads((REPO / "leaderboards" / "latency_baseline.json").read_text())["median_ms"]
-    sys.path.insert(0, str(REPO / "benchmarks"))
-    try:
-        from test_step_latency import PAPER_MS
-    finally:
-        sys.path.remove(str(REPO / "benchmarks"))
-    block = README[README.index("| method | ours (ms) | paper 001 (ms) |"):]
-    lines = block.split("\n\n")[0].splitlines()[2:]                      # after the header and its rule
-    rows = [tuple(c.strip() for c in line.strip().strip("|").split("|")) for line in lines]
-    assert len(rows) == 6
-    for label, ours, paper in rows:
-        names = [n.strip() for n in label.split("(")[0].split("/")]
-        for name, shown in zip(names, ours.split("/")):
-            shown = shown.strip()
-            key = ("benchmarks/test_step_latency.py::test_skeleton_cnn_step" if name == "skeleton-cnn"
-                   else f"benchmarks/test_step_latency.py::test_fusion_step[{name}]")
-            digits = len(shown.split(".")[1]) if "." in shown else 0
-            assert f"{medians[key]:.{digits}f}" == shown, (name, shown, medians[key])
-        if paper.strip():
-            assert float(paper) == PAPER_MS[names[0]], (names[0], paper)
+    run = {"machine": {"cpu": "CPU", "cpu_count": 2, "python": "3.11"}, "git_commit": "abcdef0123", "git_dirty": False,
+           "finished_at": "2026-01-01T00:00:00+00:00", "tables": {
+               "g": {"what": "w", "size": "images", "sizes": [10, 100], "seconds": [0.001, 0.01], "growth": "linear",
+                     "exponent": 1.0, "section": "scoring"}},
+           "figures": {
+               "a": {"what": "fast", "value": 12.34, "unit": "x", "better": "higher", "goal": 10, "floor": 5,
+                     "reference": "ref", "section": "scoring"},
+               "b": {"what": "slow", "value": 0.25, "unit": "ms", "better": "lower", "goal": 0.1, "floor": None,
+                     "reference": None, "section": "fusion"}}}
+    text = render(run)
+    assert "| fast | 12.3x | ref | ≥ 10.0x | yes | 5.00x |" in text
+    assert "| slow | 0.250 ms |  | ≤ 0.100 ms | **no** |  |" in text
+    assert "| images | 10.0 | 100 |" in text and "| ms | 1.00 | 10.0 |" in text and "exponent 1.00" in text

@@ -55,23 +55,26 @@ def _cmd_compare(args) -> int:
 def _cmd_latency_check(args) -> int:
     from rich.table import Table
 
-    from bench.report.latency_gate import DEFAULT_LATENCY_BASELINE, check, update
+    from bench.report.latency_gate import DEFAULT_LATENCY_BASELINE, baselines, check, machine_kind, update
 
     baseline = Path(args.baseline) if args.baseline else DEFAULT_LATENCY_BASELINE
     console = new_console()
     if args.update:
         n = update(Path(args.bench_json), baseline)
-        console.print(f"latency baseline {baseline} now holds {n} medians for this machine")
+        console.print(f"latency baseline {baseline} now holds {n} medians for {machine_kind()}")
         return 0
     same_machine, findings = check(Path(args.bench_json), baseline, ratio=args.ratio)
-    table = Table("benchmark", "baseline (ms)", "now (ms)", "ratio", "status", title=f"latency check ({args.ratio:g}x)")
+    table = Table("benchmark", "baseline (ms)", "now (ms)", "ratio", "status",
+                  title=f"latency check ({args.ratio:g}x) on {machine_kind()}")
     for f in findings:
         table.add_row(escape(f.name.split("::")[-1]), "–" if f.baseline_ms is None else f"{f.baseline_ms:.4g}",
                       f"{f.current_ms:.4g}", "–" if f.ratio is None else f"{f.ratio:.2f}", f.status)
     console.print(table)
     slow = [f for f in findings if f.status == "slower"]
     if not same_machine:
-        console.print("another kind of machine than the baseline's: reported, not gated")
+        kinds = ", ".join(baselines(baseline)) or "none"
+        console.print(f"no baseline for {machine_kind()} in {baseline} (it holds: {kinds}): nothing to compare "
+                      f"with; record this machine's with `bench latency-check {args.bench_json} --update`")
         return 0
     if slow:
         console.print(f"[bold red]{len(slow)} benchmark(s) more than {args.ratio:g}x slower than the stored run[/bold red]")
@@ -93,5 +96,5 @@ def add_parsers(sub) -> None:
     lc.add_argument("bench_json", help="a pytest-benchmark --benchmark-json file")
     lc.add_argument("--baseline", default=None, help="default leaderboards/latency_baseline.json")
     lc.add_argument("--ratio", type=float, default=3.0, help="fail beyond this slowdown (default 3)")
-    lc.add_argument("--update", action="store_true", help="store this run as the baseline for this machine")
+    lc.add_argument("--update", action="store_true", help="store this run as this machine kind's baseline (CPU model and count); other kinds' are kept")
     lc.set_defaults(fn=_cmd_latency_check)

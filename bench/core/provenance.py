@@ -12,7 +12,7 @@ from pathlib import Path
 
 from bench.core.paths import REPO_ROOT
 
-__all__ = ["collect", "git_state", "cpu_model"]
+__all__ = ["collect", "git_state", "cpu_model", "package_versions"]
 
 _PACKAGES = ("hri-bench", "numpy", "pandas", "torch", "scipy", "opencv-python-headless", "mediapipe", "rich")
 REPO = REPO_ROOT
@@ -51,14 +51,20 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def collect(wall_time_s: float) -> dict[str, object]:
-    sha, dirty = git_state()
+def package_versions(names: tuple[str, ...]) -> dict[str, str]:
+    """Installed version of each of ``names`` that is installed."""
     versions = {}
-    for name in _PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             continue
+    return versions
+
+
+def collect(wall_time_s: float) -> dict[str, object]:
+    sha, dirty = git_state()
+    versions = package_versions(_PACKAGES)
     return {
         "git_sha": sha, "git_dirty": dirty, "packages": versions, "python": platform.python_version(),
         "torch": versions.get("torch"), "platform": platform.platform(), "cpu": cpu_model(),

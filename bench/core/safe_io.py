@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import orjson
 
 from bench.core.errors import BenchError, DatasetError
 
@@ -127,9 +128,21 @@ def read_text(path: str | os.PathLike[str], *, kind: str = "text", error: ErrorF
 
 
 def parse_json(text: str | bytes, path: str | os.PathLike[str], *, error: ErrorFactory | None = None) -> Any:
-    """``json.loads`` with every failure as one error naming ``path`` (and the line where there is one)."""
+    """``json.loads`` with every failure as one error naming ``path`` (and the line where there is one).
+
+    Bytes go to orjson first (about 2x faster on large annotation and results files; same values: both parse
+    numbers correctly rounded). Whatever orjson refuses (a byte-order mark, the NaN and Infinity literals
+    Python's json writes, invalid UTF-8, nesting past 1,024) takes the ``json`` path, so what is accepted and
+    each error message are ``json.loads``'s. One difference is kept: an integer beyond 64 bits comes back as a
+    float (json: an int). No file the harness reads has a use for one, and every reader type-checks its integer
+    fields, so such a file is refused either way, with the field named (tests/io/test_parse_json.py).
+    """
     p, err = Path(path), error or file_error()
     if isinstance(text, bytes):
+        try:
+            return orjson.loads(text)
+        except orjson.JSONDecodeError:
+            pass
         text = _decode(text, p, err, "JSON", "utf-8-sig")
     try:
         return json.loads(text)

@@ -32,7 +32,7 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 import numpy as np
 
-from bench.core import safe_io
+from bench.core import decimal_text, safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
 from bench.core.errors import ConfigError, DatasetError
 from bench.geometry.skeletons import CAD60
@@ -158,37 +158,49 @@ def _parse_lines_slowly(path: Path, lines: Sequence[bytes]) -> np.ndarray:
     return np.asarray(rows, dtype=np.float64).reshape(len(rows), VALUES_PER_LINE)
 
 
+def _field_value(field: bytes) -> float:
+    """One field as the slow path reads it: UTF-8 (bad bytes replaced), then ``float``."""
+    return float(field.decode("utf-8", errors="replace"))
+
+
+def _parse_lines_fast(data: bytes, end: int) -> np.ndarray | None:
+    """The frame lines ``data[:end]`` (each ending in a newline) -> ``(T, 171)`` float64, or None where the slow
+    path must look.
+
+    Whole-file checks: 171 commas a line, the last one right before the newline (CR LF endings taken as LF), so
+    every field lies between two commas; each field then as the slow path reads it (:mod:`bench.core.decimal_text`
+    reads the decimals at once, ``float`` the rest), finite. Any miss returns None.
+    """
+    body = data[:end].replace(b"\r\n", b"\n") if data.find(b"\r", 0, end) >= 0 else memoryview(data)[:end]
+    buf = decimal_text.padded(body)
+    ends = np.flatnonzero(buf == ord(","))                     # (T * 171,) every comma; the padding holds none
+    if not len(ends) or len(ends) % VALUES_PER_LINE:
+        return None
+    t = len(ends) // VALUES_PER_LINE
+    line_ends = ends[VALUES_PER_LINE - 1::VALUES_PER_LINE] + 1
+    if np.count_nonzero(buf == ord("\n")) != t or not (buf.take(line_ends) == ord("\n")).all():
+        return None
+    starts = np.empty_like(ends)
+    starts[0] = decimal_text.PAD
+    np.add(ends[:-1], 1, out=starts[1:])
+    starts[VALUES_PER_LINE::VALUES_PER_LINE] += 1              # a line's first field starts after the newline
+    values = decimal_text.parse_or_none(buf, starts, ends, _field_value)
+    return None if values is None else values.reshape(t, VALUES_PER_LINE)
+
+
 def _parse_skeleton_bytes(path: Path, data: bytes) -> np.ndarray:
     """``<id>.txt`` bytes → ``(T, 171)`` float64, strictly validated; fast on well-formed files."""
     # The last non-empty line must be END; everything before it is frames.
-    stripped = data.rstrip()
-    end_at = stripped.rfind(b"\n") + 1
-    n_lines = stripped.count(b"\n") + 1 if stripped else 0
-    if stripped[end_at:].rstrip(b"\r") != b"END":
+    stripped = decimal_text.stripped_length(data)              # len(data.rstrip())
+    end_at = data.rfind(b"\n", 0, stripped) + 1
+    if data[end_at:stripped].rstrip(b"\r") != b"END":
+        n_lines = data.count(b"\n", 0, stripped) + 1 if stripped else 0
         raise DatasetError("expected a final line 'END', found none (truncated file?)", path=path,
                            line=n_lines or None)
-    body = stripped[:end_at]                                     # frames, each line ending in b"\n"
-    if not body:
+    if not end_at:                                             # data[:end_at]: frames, each ending in b"\n"
         raise DatasetError("expected at least one frame line before 'END', found none", path=path, line=1)
-    # Every line must end in a comma (before any CR): one vectorised look at the byte before each newline.
-    buf = np.frombuffer(body, dtype=np.uint8)
-    before = np.flatnonzero(buf == 10) - 1                       # (T,) last byte of each line
-    before = np.maximum(before - (buf[np.maximum(before, 0)] == 13), 0)
-    n = len(before)
-    if (buf[before] == 44).all():
-        # One C-level parse of the whole block. The trailing comma makes an empty 172nd field (NaN); a short
-        # line leaves NaNs in the first 171, a long one makes the tokenizer raise, a bad token fails the cast.
-        import pandas as pd
-
-        try:
-            table = pd.read_csv(io.BytesIO(body), header=None, dtype=np.float64, engine="c", low_memory=False,
-                                skip_blank_lines=False).to_numpy()
-        except (ValueError, pd.errors.ParserError):
-            table = None
-        if (table is not None and table.shape == (n, VALUES_PER_LINE + 1)
-                and np.isfinite(table[:, :VALUES_PER_LINE]).all() and np.isnan(table[:, -1]).all()):
-            return table[:, :VALUES_PER_LINE]
-    return _parse_lines_slowly(path, body.split(b"\n")[:-1])
+    table = _parse_lines_fast(data, end_at)
+    return table if table is not None else _parse_lines_slowly(path, data[:end_at].split(b"\n")[:-1])
 
 
 def read_skeleton(path: Path) -> CAD60Skeleton:

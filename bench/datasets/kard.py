@@ -20,14 +20,13 @@ positive depth, 1 otherwise); screen depth mm → metres in ``meta["screen_depth
 
 from __future__ import annotations
 
-import io
 import re
 from pathlib import Path
 from typing import Callable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from bench.core import safe_io
+from bench.core import decimal_text, safe_io
 from bench.datasets.base import Dataset, SplitProtocol, leave_one_subject_out, random_fraction_split
 from bench.core.errors import DatasetError
 from bench.geometry.skeletons import KARD15
@@ -88,30 +87,47 @@ def _parse_lines_slowly(path: Path, lines: Sequence[bytes]) -> np.ndarray:
     return np.asarray(rows, dtype=np.float64).reshape(len(rows), 3)
 
 
+def _parse_lines_fast(data: bytes, end: int) -> np.ndarray | None:
+    """The lines ``data[:end]`` (each ending in a newline) -> ``(L, 3)`` float64, or None where the slow path must
+    look.
+
+    Whole-file checks: every line is three fields and single spaces (CR LF endings taken as LF); each field is then
+    read as the slow path reads it (:mod:`bench.core.decimal_text` for the decimals at once, ``float`` for the
+    rest), finite. Any miss (tabs, double spaces, a bad field) returns None.
+    """
+    body = data[:end].replace(b"\r\n", b"\n") if data.find(b"\r", 0, end) >= 0 else memoryview(data)[:end]
+    buf = decimal_text.padded(body)
+    ends = np.flatnonzero(buf <= ord(" "))                     # (3L,) every space, newline or control byte
+    lines = len(ends) // 3
+    # L newlines, each the third separator of its line, and 2L spaces: so the others are the spaces
+    if (not lines or len(ends) % 3 or np.count_nonzero(buf == ord(" ")) != 2 * lines
+            or not (buf.take(ends[2::3]) == ord("\n")).all()):
+        return None
+    starts = np.empty_like(ends)
+    starts[0] = decimal_text.PAD
+    np.add(ends[:-1], 1, out=starts[1:])
+    values = decimal_text.parse_or_none(buf, starts, ends, float)
+    return None if values is None else values.reshape(-1, 3)
+
+
 def read_joint_file(path: Path) -> np.ndarray:
     """A ``_realworld.txt`` or ``_screen.txt`` file → ``(F, 15, 3)`` float64 in the file's own units.
 
     Strict: every line holds exactly 3 floats and the line count is a multiple of 15 (trailing blank lines at
-    the end of the file are allowed). Well-formed files are parsed in one C-level pass; the line-by-line scan
-    runs only when that pass refuses the file, to name the bad line (or to read unusual whitespace).
+    the end of the file are allowed). Well-formed files are checked and parsed whole-file at once
+    (:func:`_parse_lines_fast`); the line-by-line scan runs only when that refuses the file, to name the bad line
+    (or to read unusual whitespace).
     """
     data = safe_io.read_bytes(path, kind="text")
-    body = data.rstrip()
-    if not body:
+    n = decimal_text.stripped_length(data)
+    if not n:
         raise DatasetError("expected 15 lines of 3 floats per frame, found an empty file", path=path)
-    body += b"\n"
-    lines = body.count(b"\n")
-    import pandas as pd
-
-    try:
-        # Single spaces between values: a short line leaves NaN, a long one makes the tokenizer raise, a blank
-        # line is a NaN row, a bad token fails the cast; anything refused goes to the slow path.
-        values = pd.read_csv(io.BytesIO(body), header=None, sep=" ", dtype=np.float64, engine="c",
-                             low_memory=False, skip_blank_lines=False).to_numpy()
-    except (ValueError, pd.errors.ParserError):
-        values = None
-    if values is None or values.shape != (lines, 3) or not np.isfinite(values).all():
-        values = _parse_lines_slowly(path, body.split(b"\n")[:-1])
+    if data[n:n + 1] != b"\n":
+        data = data[:n] + b"\n"                               # the lines are data.rstrip() + b"\n"
+    values = _parse_lines_fast(data, n + 1)
+    if values is None:
+        values = _parse_lines_slowly(path, data[:n + 1].split(b"\n")[:-1])
+    lines = len(values)
     if lines % LINES_PER_FRAME:
         first = lines - lines % LINES_PER_FRAME + 1
         raise DatasetError(f"expected 15 lines per frame (a multiple of 15), found {lines} lines: the last frame, "

@@ -51,7 +51,16 @@ class PolynomialMotionFilter:
 
     ``order`` 1 is constant velocity (state [p, v], white-noise acceleration of density ``psd`` m²/s³), 2 is
     constant acceleration ([p, v, a], white-noise jerk, m²/s⁵). The covariance is shared by a joint's axes.
+    Every step is a handful of whole-array operations for all joints at once: the covariance prediction
+    ``F P Fᵀ`` is one product with ``F ⊗ F`` on the row-major flattened covariances, and a measurement of a
+    contiguous run of joints (the usual case) is applied through a slice, not an index array. The covariance
+    recursion does not depend on the measured values, and in steady state it sits at a fixed point, so each
+    covariance step (and its gains) is remembered by the bytes of the covariance it started from and looked up
+    the next time: the same numbers, computed once. Remembered covariances are read-only arrays shared with
+    the filter's copies; a step replaces ``P``, never writes into it.
     """
+
+    _MEMO_SIZE = 512
 
     def __init__(self, num_joints: int, dt: float, *, order: int, psd: float, init_stds: tuple[float, ...]):
         from math import factorial
@@ -69,19 +78,43 @@ class PolynomialMotionFilter:
         m = order
         self.Q = psd * np.array([[dt ** (2 * m + 1 - i - j) / (factorial(m - i) * factorial(m - j) * (2 * m + 1 - i - j))
                                   for j in range(n)] for i in range(n)])
+        self._FT = np.ascontiguousarray(self.F.T)
+        self._FFT = np.ascontiguousarray(np.kron(self.F, self.F).T)     # vec(F P Fᵀ) = (F ⊗ F) vec(P), row-major
+        self._Qv = self.Q.ravel()
+        self._memo: dict[tuple, object] = {}                   # covariance steps, shared with copies
 
     def copy(self) -> "PolynomialMotionFilter":
         new = object.__new__(PolynomialMotionFilter)
         new.dt, new.init_stds, new.F, new.Q = self.dt, self.init_stds, self.F, self.Q
-        new.x, new.P, new.seen = self.x.copy(), self.P.copy(), self.seen.copy()
+        new._FT, new._FFT, new._Qv, new._memo = self._FT, self._FFT, self._Qv, self._memo
+        new.x, new.P, new.seen = self.x.copy(), self.P, self.seen.copy()   # P is replaced, never written into
         return new
 
-    def predict(self) -> None:
-        self.x = self.x @ self.F.T
-        self.P = self.F @ self.P @ self.F.T + self.Q
+    def _remember(self, key: tuple, value):
+        if len(self._memo) >= self._MEMO_SIZE:
+            self._memo.clear()
+        self._memo[key] = value
+        return value
 
-    def update(self, joints: np.ndarray, z: np.ndarray, std: float) -> None:
-        """Fuse measurements ``z (Js, 3)`` of joints ``joints (Js,)``; NaN rows (dropouts) are skipped."""
+    def predict(self) -> None:
+        self.x = self.x @ self._FT
+        key = ("predict", self.P.tobytes())
+        P = self._memo.get(key)
+        if P is None:
+            j, n = self.P.shape[:2]
+            P = (self.P.reshape(j, n * n) @ self._FFT + self._Qv).reshape(j, n, n)
+            P.setflags(write=False)
+            self._remember(key, P)
+        self.P = P
+
+    def update(self, joints: np.ndarray | slice, z: np.ndarray, std: float) -> None:
+        """Fuse measurements ``z (Js, 3)`` of joints ``joints`` (an index array, or a slice); NaN rows (dropouts)
+        are skipped."""
+        if isinstance(joints, slice):
+            if np.isfinite(z).all() and self.seen[joints].all():     # the steady state: no dropout, all seen
+                self._correct(joints, z, std)
+                return
+            joints = np.arange(self.seen.shape[0])[joints]
         ok = np.isfinite(z).all(axis=1)
         joints, z = joints[ok], z[ok]
         if joints.size == 0:
@@ -91,17 +124,29 @@ class PolynomialMotionFilter:
             jf = joints[fresh]
             self.x[jf] = 0.0
             self.x[jf, :, 0] = z[fresh]
-            self.P[jf] = np.diag([std**2, *(s**2 for s in self.init_stds)])
+            P = self.P.copy()
+            P[jf] = np.diag([std**2, *(s**2 for s in self.init_stds)])
+            self.P = P
             self.seen[jf] = True
         js, zs = joints[~fresh], z[~fresh]
-        if js.size == 0:
-            return
-        P = self.P[js]                                         # (Js, n, n)
-        S = P[:, 0, 0] + std**2                                # (Js,)
-        K = P[:, :, 0] / S[:, None]                            # (Js, n)
+        if js.size:
+            self._correct(js, zs, std)
+
+    def _correct(self, js: np.ndarray | slice, zs: np.ndarray, std: float) -> None:
+        which = (js.start, js.stop) if isinstance(js, slice) else js.tobytes()
+        key = ("correct", which, std, self.P.tobytes())
+        found = self._memo.get(key)
+        if found is None:
+            P = self.P[js]                                     # (Js, n, n)
+            col = P[:, :, 0]                                   # (Js, n)
+            K = col / (col[:, :1] + std**2)                    # (Js, n) Kalman gains, S = P00 + r
+            new = self.P.copy()
+            new[js] = P - K[:, :, None] * P[:, :1, :]
+            new.setflags(write=False)
+            found = self._remember(key, (K, new))
+        K, self.P = found
         innov = zs - self.x[js, :, 0]                          # (Js, 3)
         self.x[js] += innov[:, :, None] * K[:, None, :]
-        self.P[js] = P - K[:, :, None] * P[:, 0, :][:, None, :]
 
     def positions(self) -> np.ndarray:
         pos = self.x[..., 0].copy()                            # (J, 3)
@@ -120,23 +165,83 @@ def _noise(configured: float | None, stated: float, fallback: float) -> float:
     return stated if np.isfinite(stated) and stated > 0 else fallback
 
 
-class _OnlineFusion:
-    """The causal loop of the Kalman fusion methods: one :meth:`step` per output frame."""
+def _as_slice(index: np.ndarray) -> np.ndarray | slice:
+    """A contiguous ascending index array as the equal slice (cheaper to apply); any other index as it is."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
 
-    def __init__(self, inp: FusionInputs, cfg, make_filter: Callable[[int, float], PolynomialMotionFilter]):
-        self.inp, self.cfg = inp, cfg
+
+class _OnlineFusion:
+    """The causal loop of the Kalman fusion methods: one :meth:`step` per output frame.
+
+    Propagating the lagged filter to the present through the buffered real-time measurements is linear in the
+    lagged state and in those measurements, with coefficients that depend only on the lagged covariance and on
+    how many frames are buffered. In steady state (every joint seen, no dropout in the buffer) the covariance of
+    the lagged filter reaches a fixed point, so the coefficients are computed once per covariance and reused:
+    the present pose is then two small products, instead of re-running the filter through every buffered frame.
+    Other frames (start-up, dropouts) re-run the filter as it is written in :meth:`_propagate_by_filter`. The
+    two agree to rounding (tests/test_fusion.py checks 1e-9 m on whole episodes).
+    """
+
+    _MAX_MAPS = 256                                            # covariances remembered (a fixed point needs 1)
+
+    def __init__(self, inp: FusionInputs, cfg, make_filter: Callable[[int, float], PolynomialMotionFilter], *,
+                 reprocess: bool = False):
+        self.inp, self.cfg, self.reprocess = inp, cfg, reprocess
         self.upper_std = _noise(cfg.upper_std, inp.upper_std, cfg.fallback_std)
         self.full_std = _noise(cfg.full_std, inp.full_std, cfg.fallback_std)
-        self.all_joints = np.arange(inp.full.shape[1])
+        self.all_joints = slice(0, inp.full.shape[1])
+        self.upper_index = _as_slice(np.asarray(inp.upper_index))
         self.lagged = make_filter(inp.full.shape[1], 1.0 / inp.fps)
         self.lag_frame = -1                                    # frame the lagged filter has reached
+        self._maps: dict[tuple[bytes, int], tuple[np.ndarray, np.ndarray]] = {}
+        self.map_hits = self.map_misses = 0
 
     def _absorb(self, filt: PolynomialMotionFilter, frame: int, with_full: bool) -> None:
         if frame > 0 and filt.seen.any():
             filt.predict()
-        filt.update(self.inp.upper_index, self.inp.upper[frame], self.upper_std)
+        filt.update(self.upper_index, self.inp.upper[frame], self.upper_std)
         if with_full:
             filt.update(self.all_joints, self.inp.full[frame], self.full_std)
+
+    def _propagate_by_filter(self, first: int, k: int) -> np.ndarray:
+        current = self.lagged.copy()
+        for frame in range(first, k + 1):
+            self._absorb(current, frame, with_full=False)
+        return current.positions()
+
+    def _map(self, frames: int) -> tuple[np.ndarray, np.ndarray]:
+        """(a (J, n), b (Ju, frames)): the present position of joint j on axis c is
+        ``a[j] · x_lag[j, c] + Σ_i b[j, i] z_i[j, c]`` (b for the real-time joints only)."""
+        key = (self.lagged.P.tobytes(), frames)
+        found = self._maps.get(key)
+        if found is not None:
+            self.map_hits += 1
+            return found
+        self.map_misses += 1
+        f = self.lagged
+        j, n = f.P.shape[:2]
+        up = np.arange(j)[self.upper_index]
+        r = self.upper_std ** 2
+        P = f.P.copy()
+        M = np.broadcast_to(np.eye(n), (j, n, n)).copy()      # x_now = M x_lag + Σ_i N_i z_i, per joint
+        N = np.zeros((up.size, frames, n))
+        for i in range(frames):
+            P = (P.reshape(j, n * n) @ f._FFT + f._Qv).reshape(j, n, n)
+            M = f.F @ M
+            N = N @ f._FT
+            col = P[up, :, 0]
+            K = col / (col[:, :1] + r)                         # (Ju, n), the filter's gains
+            M[up] -= K[:, :, None] * M[up, :1, :]
+            N -= K[:, None, :] * N[:, :, :1]
+            N[:, i] += K
+            P[up] = P[up] - K[:, :, None] * P[up, :1, :]
+        found = (np.ascontiguousarray(M[:, 0, :]), np.ascontiguousarray(N[:, :, 0]))
+        if len(self._maps) >= self._MAX_MAPS:
+            self._maps.clear()
+        self._maps[key] = found
+        return found
 
     def step(self, k: int) -> np.ndarray:
         """Pose at frame ``k`` (J, 3) from upper[:k+1] and full[:k-D+1]. Frames must come in order."""
@@ -144,22 +249,29 @@ class _OnlineFusion:
         while self.lag_frame < newest_full:
             self.lag_frame += 1
             self._absorb(self.lagged, self.lag_frame, with_full=True)
-        current = self.lagged.copy()
-        for frame in range(max(self.lag_frame + 1, 0), k + 1):
-            self._absorb(current, frame, with_full=False)
-        return current.positions()
+        first = max(self.lag_frame + 1, 0)
+        buffered = self.inp.upper[first:k + 1]                 # (frames, Ju, 3)
+        if self.reprocess or first == 0 or not self.lagged.seen.all() or not np.isfinite(buffered).all():
+            return self._propagate_by_filter(first, k)
+        a, b = self._map(k + 1 - first)
+        pos = np.einsum("jn,jcn->jc", a, self.lagged.x)         # (J, 3)
+        pos[self.upper_index] += np.einsum("ui,iuc->uc", b, buffered)
+        return pos
 
 
 class KalmanFusion(Method):
     """Shared body of the Kalman fusion methods; subclasses say which motion model (``_make_filter``)."""
 
     tasks = ("fusion",)
+    # True: re-run the filter through the buffered frames at every step instead of the closed form (the same
+    # poses to rounding; the reference the closed form is tested and timed against)
+    reprocess = False
 
     def _make_filter(self, num_joints: int, dt: float) -> PolynomialMotionFilter:
         raise NotImplementedError
 
     def _loop(self, inp: FusionInputs) -> _OnlineFusion:
-        return _OnlineFusion(inp, self.config, self._make_filter)
+        return _OnlineFusion(inp, self.config, self._make_filter, reprocess=self.reprocess)
 
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         out = []
@@ -178,9 +290,9 @@ class KalmanFusion(Method):
             loop.step(k)
         snapshot = (loop.lagged.copy(), loop.lag_frame)
 
-        def step() -> None:
+        def step() -> np.ndarray:
             loop.lagged, loop.lag_frame = snapshot[0].copy(), snapshot[1]
-            loop.step(k0)
+            return loop.step(k0)
 
         return step
 

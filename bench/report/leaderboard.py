@@ -256,7 +256,31 @@ def _claims_html(task: str) -> str:
 
 
 
-def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path | None = None) -> str:
+def cell_times(store: Store) -> str:
+    """The run time of every cell, as its record states it (markdown), with the total."""
+    rows, total = [], 0.0
+    for path, rec in store.records():
+        p = rec.provenance
+        wall = p.get("wall_time_s")
+        if not isinstance(wall, (int, float)):
+            continue
+        total += wall
+        argv = p.get("argv") or []
+        workers = argv[argv.index("--workers") + 1] if "--workers" in argv[:-1] else "1"
+        rows.append(f"| {path.stem} | {wall:,.1f} | {p.get('cpu', '?')} x {p.get('cpu_count', '?')} | "
+                    f"{p.get('threads', '?')} | {workers} |")
+    if not rows:
+        return ""
+    return ("## Time per cell\n\nWall time of each cell as its record states it (`provenance.wall_time_s`: data "
+            "loading, fitting or loading the cached checkpoint, prediction, scoring and latency timing), on the "
+            "machine it names, with the threads it had and the number of cells the grid ran at once. "
+            f"{len(rows)} cells, {total / 60:,.1f} minutes in all.\n\n"
+            "| record | wall time (s) | machine | threads | cells at once |\n|---|---|---|---|---|\n"
+            + "\n".join(rows) + "\n")
+
+
+def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path | None = None,
+                    times: str = "") -> str:
     parts = [HEADER, "# hri-bench leaderboards\n",
              "Every number below comes from a run record in the store (linked in the last column). "
              "Values are means with seeded bootstrap 95% CIs over `n` units (the unit is named in each record). "
@@ -282,6 +306,8 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
                 parts.append(f"{fig.caption}\n\n![{fig.alt}]({fig.path})\n")
     if not tabs:
         parts.append("The store is empty: run `bench suite default`, then `bench leaderboard`.\n")
+    if times:
+        parts.append(times)
     return "\n".join(parts)
 
 
@@ -323,7 +349,7 @@ def build(store: Store, out_dir: Path) -> list[Path]:
         atomic_write_bytes(path, t.csv.encode())
         written.append(path)
     written += sorted(keep_png)
-    atomic_write_bytes(readme, render_markdown(tabs, plots, out_dir).encode())
+    atomic_write_bytes(readme, render_markdown(tabs, plots, out_dir, cell_times(store)).encode())
     page = out_dir / "index.html"
     claims = {task: _claims_html(task) for task in {t.task for t in tabs}}
     atomic_write_bytes(page, render_html(tabs, plots, claims, out_dir).encode())

@@ -207,6 +207,9 @@ class Store:
 
     def __init__(self, root: str | os.PathLike[str] | None = None):
         self.root = Path(root) if root is not None else DEFAULT_STORE
+        # path -> ((inode, size, mtime), record): each record file is parsed once while it is unchanged, however
+        # many views (tables, plots, the page) one command builds from the store
+        self._parsed: dict[Path, tuple[tuple[int, int, int], RunRecord]] = {}
 
     @property
     def records_dir(self) -> Path:
@@ -315,7 +318,20 @@ class Store:
         """Every record, sorted by file name (deterministic)."""
         if not self.records_dir.is_dir():
             return []
-        return [(p, record_from_json(_text(p), p)) for p in sorted(self.records_dir.glob("*.json"))]
+        return [(p, self._read(p)) for p in sorted(self.records_dir.glob("*.json"))]
+
+    def _read(self, path: Path) -> RunRecord:
+        try:
+            st = path.stat()
+        except OSError:
+            return read_record(path)                       # gone or unreadable: the reader's own error
+        key = (st.st_ino, st.st_size, st.st_mtime_ns)      # an atomic replace gives a new inode
+        hit = self._parsed.get(path)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        rec = read_record(path)
+        self._parsed[path] = (key, rec)
+        return rec
 
     def frame(self):
         """The store as a pandas DataFrame: one row per (cell, metric)."""

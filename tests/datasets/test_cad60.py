@@ -1,12 +1,16 @@
+import random
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from bench.datasets.cad60 import (ACTIVITIES, LABELS, CAD60Dataset, read_activity_labels, read_skeleton,
-                                  write)
+from bench.datasets.cad60 import (ACTIVITIES, LABELS, CAD60Dataset, _parse_lines_slowly, _parse_skeleton_bytes,
+                                  read_activity_labels, read_skeleton, write)
 from bench.core.errors import ConfigError, DatasetError
 from bench.geometry.skeletons import CAD60
 from bench.core.types import Episode
 from tests.conftest import SAMPLES
+from tests.datasets.text_numbers import outcome, spell_number
 
 
 # -- factories --------------------------------------------------------------------------------------------------
@@ -184,3 +188,158 @@ def test_write_then_read_round_trip(tmp_path):
     assert by_action["still"].subject == "Person1" and by_action["cooking (chopping)"].subject == "Person3"
     assert by_action["random"].subject == "Person2" and len(by_action["random"].id) == 10
     assert set(ACTIVITIES) < set(LABELS)
+
+
+# -- the reader against the one it replaced ---------------------------------------------------------------------
+# The reader that bench.datasets.cad60 had before its whole-file fast path: a pandas fast path (kept here, not in
+# the package, as the reference) in front of the line rule ``_parse_lines_slowly``, which the package still has as
+# it was. The new reader must give the same table bit for bit, or the same error.
+
+def _old_parse_skeleton_bytes(path, data):
+    import io
+
+    import pandas as pd
+
+    stripped = data.rstrip()
+    end_at = stripped.rfind(b"\n") + 1
+    n_lines = stripped.count(b"\n") + 1 if stripped else 0
+    if stripped[end_at:].rstrip(b"\r") != b"END":
+        raise DatasetError("expected a final line 'END', found none (truncated file?)", path=path,
+                           line=n_lines or None)
+    body = stripped[:end_at]
+    if not body:
+        raise DatasetError("expected at least one frame line before 'END', found none", path=path, line=1)
+    buf = np.frombuffer(body, dtype=np.uint8)
+    before = np.flatnonzero(buf == 10) - 1
+    before = np.maximum(before - (buf[np.maximum(before, 0)] == 13), 0)
+    n = len(before)
+    if (buf[before] == 44).all():
+        try:
+            table = pd.read_csv(io.BytesIO(body), header=None, dtype=np.float64, engine="c", low_memory=False,
+                                skip_blank_lines=False).to_numpy()
+        except (ValueError, pd.errors.ParserError):
+            table = None
+        if (table is not None and table.shape == (n, 172)
+                and np.isfinite(table[:, :171]).all() and np.isnan(table[:, -1]).all()):
+            return table[:, :171]
+    return _parse_lines_slowly(path, body.split(b"\n")[:-1])
+
+
+def _outcome(parse, data: bytes) -> tuple:
+    return outcome(parse, Path("0000000001.txt"), data)
+
+
+_ODD = ["-0.000", "0", "-0", "+1.5", " 2.5 ", "1_000", ".5", "5.", "007", "\t3", "-.25", "1E3", "\u0661\u0662",
+        "12345678.9", "0.12345678", "-1234567.8", "123456789012345678901.25", "0.1000000000000000055511151231257827"]
+
+
+def _random_file(r: random.Random, lines: int) -> bytes:
+    eol = r.choice(["\n", "\n", "\r\n"])
+    rows = [",".join(spell_number(r, _ODD) for _ in range(171)) + "," for _ in range(lines)]
+    return (eol.join(rows) + eol + "END" + eol).encode("utf-8")
+
+
+_JUNK = ["abc", "", "nan", "inf", "-inf", "1e999", "--1", "1.2.3", "0x1F", "1,2", " ", "1e", ".", "-", "+", "END",
+         "\u0661x", "1-2", "1..", "NaN", "5e-", "\x00", "١.٢"]
+
+
+def _mutate(r: random.Random, data: bytes) -> bytes:
+    """One way a file goes bad (or, now and then, stays good): a junk field, a lost or extra comma, a blank line,
+    a cut, a lost or doubled END, stray bytes."""
+    lines = data.split(b"\n")
+    k = r.randrange(max(len(lines) - 2, 1))
+    kind = r.randrange(9)
+    if kind == 0:
+        fields = lines[k].split(b",")
+        fields[r.randrange(len(fields) - 1)] = r.choice(_JUNK).encode("utf-8")
+        lines[k] = b",".join(fields)
+    elif kind == 1:
+        lines[k] = lines[k].rstrip(b"\r").rstrip(b",")
+    elif kind == 2:
+        lines[k] = lines[k] + b"5,"
+    elif kind == 3:
+        lines.insert(k, b"")
+    elif kind == 4:
+        return data[:r.randrange(len(data))]
+    elif kind == 5:
+        lines = [ln for ln in lines if ln.rstrip(b"\r") != b"END"]
+    elif kind == 6:
+        lines.insert(len(lines) - 1, b"END")
+    elif kind == 7:
+        i = r.randrange(len(data))
+        return data[:i] + bytes([r.randrange(256)]) + data[i + 1:]
+    else:
+        lines[k] = lines[k].replace(b",", b",,", 1)
+    return b"\n".join(lines)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_reader_matches_the_old_reader_on_random_files(seed):
+    r = random.Random(seed)
+    data = _random_file(r, r.randint(1, 6))
+    assert _outcome(_parse_skeleton_bytes, data) == _outcome(_old_parse_skeleton_bytes, data)
+    for _ in range(15):
+        bad = _mutate(r, data)
+        assert _outcome(_parse_skeleton_bytes, bad) == _outcome(_old_parse_skeleton_bytes, bad), bad[:200]
+
+
+def test_reader_matches_the_old_reader_across_chunks():
+    """Over 2^15 numbers the fast path works in chunks: odd fields on both sides of a chunk's edge."""
+    r = random.Random(99)
+    rows = [[f"{r.gauss(0, 900):.3f}" for _ in range(171)] for _ in range(400)]       # 68,400 fields
+    for at in (32767, 32768, 32769, 65535, 65536):
+        row, col = divmod(at, 171)
+        rows[row][col] = r.choice(["1.5e-7", "+2", " 3 ", "123456789012.5", "0.000000123456789"])
+    data = ("".join(",".join(row) + ",\n" for row in rows) + "END\n").encode()
+    assert _outcome(_parse_skeleton_bytes, data)[0] == "ok"
+    assert _outcome(_parse_skeleton_bytes, data) == _outcome(_old_parse_skeleton_bytes, data)
+
+
+def test_a_quoted_number_is_refused_as_the_line_rule_says():
+    """The old fast path (pandas' CSV reader) took '"1.5"' as 1.5, and '"1"0.5' as 10.5; the line rule (float)
+    never did: now both say so."""
+    vals = ["1"] + ["0.5"] * 170
+    vals[3] = '"1.5"'
+    data = (",".join(vals) + ",\nEND\n").encode()
+    with pytest.raises(DatasetError, match=r"x.txt:1: expected a number in column 4, found '\"1.5\"'"):
+        _parse_skeleton_bytes(Path("x.txt"), data)
+    assert _old_parse_skeleton_bytes(Path("x.txt"), data)[0, 3] == 1.5          # what it used to do
+
+
+@pytest.mark.parametrize("field, value", [
+    (" 2.5 ", 2.5), ("+1.5", 1.5), ("1_000", 1000.0), ("1.5e-7", 1.5e-7), ("-0.000", -0.0), ("\u0661\u0662", 12.0),
+    ("0.30000000000000004441", 0.30000000000000004), ("9007199254740993", 9007199254740992.0),
+    ("2.2250738585072011e-308", 2.2250738585072011e-308),
+])
+def test_fields_read_as_float_reads_them(tmp_path, field, value):
+    """Whatever Python's float takes (spaces around, a '+', underscores, an exponent, other scripts' digits)
+    reads as float reads it, correctly rounded and with its sign (-0.0)."""
+    vals = ["1"] + ["0.5"] * 170
+    vals[7] = field
+    p = tmp_path / "0000000001.txt"
+    p.write_text(",".join(vals) + ",\n" + ",".join(["2"] + ["0.25"] * 170) + ",\nEND\n")
+    got = _parse_skeleton_bytes(p, p.read_bytes())[0, 7]
+    assert np.float64(got).tobytes() == np.float64(value).tobytes() == np.float64(float(field)).tobytes()
+
+
+@pytest.mark.parametrize("text, match", [
+    (b"{line}\nEND\n{line}\n", r"0000000001.txt:3: expected a final line 'END'"),          # frames after END
+    (b"{line}\nEND\nEND\n", r"0000000001.txt:2: expected 171 .* found 1 values and no trailing comma"),
+    (b"{line}\n1,2,1e999,{rest}\nEND\n", r"0000000001.txt:2: expected a finite number in column 3, found '1e999'"),
+    (b"{line}\n1,2,\xff,{rest}\nEND\n", r"0000000001.txt:2: expected a number in column 3, found '\ufffd'"),
+    (b"\n{line}\nEND\n", r"0000000001.txt:1: expected 171 .* found 0 values and no trailing comma"),
+    (b"{line}\r\r\n{line}\r\nEND\r\n", None),                                        # CR CR LF: the line rule's
+    (b"{line}  \n{line}\t\nEND\n", r"0000000001.txt:1: .* found 171 values and no trailing comma"),
+])
+def test_more_skeleton_files(tmp_path, text, match):
+    """Frames after END, a doubled END, an overflowing number, a byte that is not UTF-8, a leading blank line; a
+    line ending in CR CR LF is read (the line rule strips every CR), one ending in spaces is not."""
+    line = b",".join([b"1"] + [b"0.5"] * 170) + b","
+    p = tmp_path / "0000000001.txt"
+    p.write_bytes(text.replace(b"{line}", line).replace(b"{rest}", b",".join([b"0.5"] * 168) + b","))
+    assert _outcome(_parse_skeleton_bytes, p.read_bytes()) == _outcome(_old_parse_skeleton_bytes, p.read_bytes())
+    if match is None:
+        assert read_skeleton(p).positions.shape == (2, 15, 3)
+        return
+    with pytest.raises(DatasetError, match=match):
+        read_skeleton(p)

@@ -1,10 +1,13 @@
+import random
+
 import numpy as np
 import pytest
 
-from bench.datasets.kard import ACTIVITIES, KARD, parse_take_name, read_joint_file, write
+from bench.datasets.kard import ACTIVITIES, KARD, _parse_lines_slowly, parse_take_name, read_joint_file, write
 from bench.core.errors import DatasetError
 from bench.geometry.skeletons import KARD15
 from bench.core.types import Episode
+from tests.datasets.text_numbers import outcome, spell_number
 
 
 def _frames_text(frames: int = 3, seed: int = 0, screen: bool = False, sep: str = " ") -> str:
@@ -134,3 +137,129 @@ def test_write_then_read_round_trip(tmp_path):
     with pytest.raises(DatasetError, match="unknown activity"):
         write([Episode(id="x", dataset="kard", subject="s01", fps=30.0, skeleton=KARD15, labels={"action": "Jump"},
                        joints3d=np.zeros((1, 15, 3)))], tmp_path / "bad")
+
+
+# -- the reader against the one it replaced ---------------------------------------------------------------------
+# The reader that bench.datasets.kard had before its whole-file fast path: a pandas fast path (kept here, not in
+# the package, as the reference) in front of the line rule ``_parse_lines_slowly``, which the package still has as
+# it was. The new reader must give the same array bit for bit, or the same error.
+
+def _old_read_joint_file(path):
+    import io
+
+    import pandas as pd
+
+    from bench.core import safe_io
+
+    data = safe_io.read_bytes(path, kind="text")
+    body = data.rstrip()
+    if not body:
+        raise DatasetError("expected 15 lines of 3 floats per frame, found an empty file", path=path)
+    body += b"\n"
+    lines = body.count(b"\n")
+    try:
+        values = pd.read_csv(io.BytesIO(body), header=None, sep=" ", dtype=np.float64, engine="c",
+                             low_memory=False, skip_blank_lines=False).to_numpy()
+    except (ValueError, pd.errors.ParserError):
+        values = None
+    if values is None or values.shape != (lines, 3) or not np.isfinite(values).all():
+        values = _parse_lines_slowly(path, body.split(b"\n")[:-1])
+    if lines % 15:
+        first = lines - lines % 15 + 1
+        raise DatasetError(f"expected 15 lines per frame (a multiple of 15), found {lines} lines: the last frame, "
+                           f"from line {first}, has only {lines % 15}", path=path, line=lines)
+    return values.reshape(-1, 15, 3)
+
+
+_ODD = ["-0.000", "+1.5", "1_000", ".5", "5.", "007", "-.25", "1E3", "12345678.9", "0.12345678", "1234567890123.25"]
+
+
+def _random_file(r: random.Random, frames: int) -> bytes:
+    eol = r.choice(["\n", "\n", "\r\n"])
+    sep = r.choice([" ", " ", " ", "\t", "  "])
+    lines = [sep.join(spell_number(r, _ODD, (-5, 5)) for _ in range(3)) for _ in range(15 * frames)]
+    return (eol.join(lines) + eol * r.randint(1, 3)).encode()
+
+
+_JUNK = ["abc", "nan", "inf", "-inf", "1e999", "--1", "1.2.3", "0x1F", "1 2", "", "1e", ".", "-", "+", "\x00",
+         "1-2", "NaN", "\xff", "1,5", "\x0b"]
+
+
+def _mutate(r: random.Random, data: bytes) -> bytes:
+    """One way a file goes bad (or stays good): a junk field, a line lost, doubled or blank, a cut, a stray byte."""
+    lines = data.split(b"\n")
+    k = r.randrange(max(len(lines) - 1, 1))
+    kind = r.randrange(6)
+    if kind == 0:
+        fields = lines[k].split(b" ")
+        fields[r.randrange(len(fields))] = r.choice(_JUNK).encode("latin-1")
+        lines[k] = b" ".join(fields)
+    elif kind == 1:
+        del lines[k]
+    elif kind == 2:
+        lines.insert(k, lines[k])
+    elif kind == 3:
+        lines.insert(k, b"")
+    elif kind == 4:
+        return data[:r.randrange(len(data))]
+    else:
+        i = r.randrange(len(data))
+        return data[:i] + bytes([r.randrange(256)]) + data[i + 1:]
+    return b"\n".join(lines)
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_reader_matches_the_old_reader_on_random_files(tmp_path, seed):
+    r = random.Random(seed)
+    p = tmp_path / "a01_s01_e01_realworld.txt"
+    data = _random_file(r, r.randint(1, 3))
+    for case in [data] + [_mutate(r, data) for _ in range(12)]:
+        p.write_bytes(case)
+        assert outcome(read_joint_file, p) == outcome(_old_read_joint_file, p), case[:200]
+
+
+def test_reader_matches_the_old_reader_across_chunks(tmp_path):
+    """Over 2^15 numbers the fast path works in chunks: odd fields on both sides of a chunk's edge."""
+    r = random.Random(7)
+    rows = [[f"{r.gauss(0, 900):.8g}" for _ in range(3)] for _ in range(15 * 1000)]       # 45,000 fields
+    for at in (32767, 32768, 32769):
+        rows[at // 3][at % 3] = r.choice(["1.5e-7", "+2", "123456789012.5", "0.000000123456789"])
+    p = tmp_path / "a01_s01_e01_realworld.txt"
+    p.write_text("".join(" ".join(row) + "\n" for row in rows))
+    assert outcome(read_joint_file, p)[0] == "ok"
+    assert outcome(read_joint_file, p) == outcome(_old_read_joint_file, p)
+
+
+def test_a_quoted_number_is_refused_as_the_line_rule_says(tmp_path):
+    """The old fast path (pandas' CSV reader) took '"1.5"' as 1.5; the line rule (float) never did: now both
+    say so."""
+    lines = _frames_text(1).splitlines()
+    lines[2] = '1 "1.5" 3'
+    p = tmp_path / "a01_s01_e01_realworld.txt"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DatasetError, match=r"realworld.txt:3: expected a float in column 2, found '\"1.5\"'"):
+        read_joint_file(p)
+    assert _old_read_joint_file(p)[0, 2, 1] == 1.5                                      # what it used to do
+
+
+@pytest.mark.parametrize("text, match", [
+    (" \n\t\n", r"realworld.txt: expected 15 lines of 3 floats per frame, found an empty file"),
+    ("{frame}1 nan 3\n", r"realworld.txt:16: expected a finite float in column 2, found 'nan'"),
+    ("{frame}1 2 1e999\n", r"realworld.txt:16: expected a finite float in column 3, found '1e999'"),
+    ("{frame}1 \xff 3\n", r"realworld.txt:16: expected a float in column 2, found '\ufffd'"),
+    ("{frame_crlf}", None),                                                               # CR LF endings
+    ("{frame}{frame}\n\n \n", None),                                                      # trailing blank lines
+    ("\n{frame}", r"realworld.txt:1: expected 3 whitespace-separated floats, found an empty line"),
+])
+def test_more_joint_files(tmp_path, text, match):
+    """A whitespace-only file, NaN, an overflowing number, a byte that is not UTF-8, a leading blank line; CR LF
+    endings and trailing blank lines are read."""
+    frame = "".join(f"{j} {2 * j}.5 -{j}.25\n" for j in range(15))
+    p = tmp_path / "a01_s01_e01_realworld.txt"
+    p.write_bytes(text.format(frame=frame, frame_crlf=frame.replace("\n", "\r\n")).encode("latin-1"))
+    assert outcome(read_joint_file, p) == outcome(_old_read_joint_file, p)
+    if match is None:
+        assert read_joint_file(p).shape[1:] == (15, 3)
+        return
+    with pytest.raises(DatasetError, match=match):
+        read_joint_file(p)
