@@ -28,7 +28,8 @@ PAPER_MS = {"dlsam": 100.5, "dlsam-m4": 41.8}   # paper 001, Tables 5-6: inferen
 GOAL_MS = {"ekf": 0.1, "ekf-ca": 0.1, "dlsam-m4": 5.0}
 WHAT = {"hold-last": "repeat the last full-body pose", "ekf": "constant-velocity Kalman filter",
         "ekf-ca": "constant-acceleration Kalman filter", "dlsam": "initial D-LSAM design, 12 sequential frames",
-        "dlsam-m4": "D-LSAM Method 4, batch correction", "dlspf": "D-LSAM particle filter",
+        "dlsam-m4": "D-LSAM Method 4, batch correction",
+        "dlsam-m4-keep": "D-LSAM Method 4, measured real-time joints kept", "dlspf": "D-LSAM particle filter",
         "skeleton-cnn": "skeleton CNN, one 30-frame window"}
 MEASURED: dict[str, float] = {}
 
@@ -70,7 +71,7 @@ def _time(benchmark, perf, name: str, step, section: str = "fusion") -> float | 
     ms = MEASURED[name] = benchmark.stats.stats.median * 1000.0
     small = " (small config)" if name.startswith(("dlsam", "dlspf", "skeleton")) else ""
     perf.figure(f"{section}.step.{name}", ms, unit="ms", better="lower", goal=GOAL_MS.get(name), floor=None,
-                section=section, what=f"`{name}`: {WHAT[name]}{small}, median of 50",
+                section=section, what=f"`{name}`: {WHAT.get(name, 'one real-time step')}{small}, median of 50",
                 reference=f"paper 001: {PAPER_MS[name]} ms on a Meta Quest 3, full model" if name in PAPER_MS else None)
     return ms
 
