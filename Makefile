@@ -56,12 +56,16 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -m slow
 
-# the benchmarks, one run: figures and provenance to leaderboards/performance.json, then the README's Performance
-# section regenerated from that file (a benchmark below its floor fails the run, and nothing is written)
+# the benchmarks, one run, one process per file (no file's threads or heap slow the next): figures and provenance
+# to leaderboards/performance.json, then the README's Performance section regenerated from that file (a benchmark
+# below its floor fails the run, and the committed figures are left as they were)
 bench: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest benchmarks --benchmark-only -p no:cacheprovider -s \
-		--perf-json leaderboards/performance.json
-	$(PY) -m bench.report.performance
+	@parts="$$(mktemp -d)"; trap 'rm -rf "$$parts"' EXIT; \
+	for f in benchmarks/test_*.py; do \
+		OPENBLAS_NUM_THREADS=1 $(PY) -m pytest "$$f" --benchmark-only -p no:cacheprovider -s \
+			--perf-json "$$parts/$$(basename "$$f" .py).json" || exit 1; \
+	done; \
+	$(PY) -m bench.report.performance --merge "$$parts"/*.json
 
 regress: $(STAMP)
 	$(BENCH) regress

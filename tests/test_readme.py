@@ -2,6 +2,8 @@
 
 import re
 
+import pytest
+
 from bench.cli import _parser
 from tests.conftest import REPO
 
@@ -241,3 +243,33 @@ def test_the_performance_renderer_says_goals_met_and_missed():
     assert "| fast | 12.3x | ref | ≥ 10.0x | yes | 5.00x |" in text
     assert "| slow | 0.250 ms |  | ≤ 0.100 ms | **no** |  |" in text
     assert "| images | 10.0 | 100 |" in text and "| ms | 1.00 | 10.0 |" in text and "exponent 1.00" in text
+
+
+def test_make_bench_parts_merge_into_one_run_or_are_refused(tmp_path):
+    import json
+
+    from bench.core.errors import ConfigError
+    from bench.report.performance import load, main, merge
+
+    def part(name, fig, commit="abc", finished="2026-01-01T00:00:00+00:00"):
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps({"schema_version": 1, "command": f"python -m pytest {name}", "git_commit": commit,
+                                    "git_dirty": False, "finished_at": finished,
+                                    "machine": {"cpu": "CPU", "cpu_count": 2, "python": "3.11"}, "tables": {},
+                                    "figures": {fig: {"what": fig, "value": 1.0, "unit": "x", "better": "higher",
+                                                      "goal": None, "floor": None, "section": "other"}}}))
+        return path
+
+    a, b = part("a", "f1"), part("b", "f2", finished="2026-01-02T00:00:00+00:00")
+    run = merge([a, b])
+    assert set(run["figures"]) == {"f1", "f2"} and run["finished_at"] == "2026-01-02T00:00:00+00:00"
+    with pytest.raises(ConfigError, match="git_commit differs"):
+        merge([a, part("c", "f3", commit="other")])
+    with pytest.raises(ConfigError, match="'f1' is stated by another part too"):
+        merge([a, part("d", "f1")])
+    readme = tmp_path / "README.md"
+    readme.write_text("x\n<!-- performance -->\n<!-- /performance -->\ny\n")
+    out = tmp_path / "performance.json"
+    assert main([str(out), "--readme", str(readme), "--merge", str(a), str(b)]) == 0
+    assert set(load(out)["figures"]) == {"f1", "f2"} and "| f2 | 1.00x |" in readme.read_text()
+    assert main([str(out), "--readme", str(readme), "--check"]) == 0

@@ -27,7 +27,7 @@ from bench.core.files import atomic_write_bytes
 from bench.core.paths import LEADERBOARDS, REPO_ROOT
 from bench.core.provenance import cpu_model, git_state, package_versions
 
-__all__ = ["DEFAULT_PERFORMANCE", "write_run", "load", "render", "update_readme", "SECTIONS"]
+__all__ = ["DEFAULT_PERFORMANCE", "write_run", "load", "merge", "render", "update_readme", "SECTIONS"]
 
 DEFAULT_PERFORMANCE = LEADERBOARDS / "performance.json"
 SCHEMA_VERSION = 1
@@ -76,6 +76,27 @@ def load(path: str | os.PathLike = DEFAULT_PERFORMANCE) -> dict:
             raise ConfigError(f"{path}: figures.{name}: expected value (number), unit (text) and a section of "
                               f"{', '.join(SECTIONS)}")
     return data
+
+
+def merge(paths: Sequence[Path]) -> dict:
+    """One run from the parts ``make bench`` writes (one process per benchmark file, so no file's threads or heap
+    slow the next): the same code and machine in every part, figures and tables together."""
+    parts = [(p, load(p)) for p in paths]
+    if not parts:
+        raise ConfigError("no benchmark figures to merge (did every benchmark skip?)")
+    first_path, first = parts[0]
+    out = {**first, "figures": {}, "tables": {}, "command": "make bench: " + "; ".join(d["command"] for _, d in parts)}
+    for path, d in parts:
+        for key in ("git_commit", "git_dirty", "machine"):
+            if d.get(key) != first.get(key):
+                raise ConfigError(f"{path}: {key} differs from {first_path}'s; expected parts of one run")
+        for kind in ("figures", "tables"):
+            twice = set(out[kind]) & set(d[kind])
+            if twice:
+                raise ConfigError(f"{path}: {kind} {sorted(twice)[0]!r} is stated by another part too")
+            out[kind].update(d[kind])
+        out["finished_at"] = max(out["finished_at"], d["finished_at"])
+    return out
 
 
 def _num(value: float) -> str:
@@ -158,8 +179,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="the run's figures (default: leaderboards/performance.json)")
     ap.add_argument("--readme", type=Path, default=REPO_ROOT / "README.md", help="default: the repository's")
     ap.add_argument("--check", action="store_true", help="change nothing; exit 1 when the section differs")
+    ap.add_argument("--merge", nargs="+", type=Path, metavar="PART",
+                    help="first merge these parts of one run (one per benchmark file) into PERFORMANCE")
     args = ap.parse_args(argv)
     try:
+        if args.merge:
+            atomic_write_bytes(args.performance, (json.dumps(merge(args.merge), indent=2, sort_keys=True)
+                                                  + "\n").encode())
+            print(f"{args.performance}: {len(args.merge)} parts merged")
         data = load(args.performance)
         if args.check:
             text = args.readme.read_text(encoding="utf-8")
