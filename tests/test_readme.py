@@ -227,6 +227,30 @@ def test_the_quick_readme_commands_run_as_written(tmp_path):
     assert ran >= 6
 
 
+def test_the_performance_section_is_generated_from_the_committed_benchmark_run():
+    """The README's Performance section is `python -m bench.report.performance`'s rendering of the committed
+    `leaderboards/performance.json` (a `make bench` run of committed code), and that run states the figures
+    the project holds itself to, each with its goal or as a plain measurement."""
+    from bench.report.performance import DEFAULT_PERFORMANCE, load, render
+
+    data = load(DEFAULT_PERFORMANCE)
+    assert render(data) in README, "README Performance is stale: run `python -m bench.report.performance`"
+    assert data["git_commit"] and data["git_dirty"] is False, "the run must be of committed code"
+    figures = data["figures"]
+    for key in ("scoring.coco_vs_pycocotools", "scoring.coco_vs_faster_coco_eval",
+                "scoring.coco_command_vs_pycocotools", "readers.cad60_ratio", "readers.kard_ratio",
+                "fusion.step.ekf", "fusion.step.ekf-ca", "fusion.step.dlsam-m4", "fusion.ratio.ekf",
+                "action.step.skeleton-cnn", "dtw.knn_per_sequence", "harness.leaderboard_per_100_records",
+                "vision.mc-hrnet-am", "video.dense_traj_online"):
+        assert key in figures, f"{key} missing from the committed benchmark run"
+    for key in ("scoring.coco_growth", "readers.cad60_growth", "readers.kard_growth", "dtw.growth"):
+        assert key in data["tables"], f"growth table {key} missing from the committed benchmark run"
+    for key, fig in figures.items():       # what a floor asserts held in the run that was committed
+        floor = fig.get("floor")
+        if floor is not None:
+            assert fig["value"] >= floor if fig["better"] == "higher" else fig["value"] <= floor, key
+
+
 def test_the_performance_renderer_says_goals_met_and_missed():
     from bench.report.performance import render
 
