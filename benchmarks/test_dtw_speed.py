@@ -116,7 +116,8 @@ def test_growth(benchmark, perf, best_of) -> None:
           + ", ".join(f"{n}: {s * 1e3:.2f} ms" for n, s in zip(sizes, seconds)))
     perf.table("dtw.growth", what="`knn-dtw` classification time against gallery size (kard-sim takes and "
                "their mirrored copies)", size="gallery sequences", sizes=sizes, seconds=seconds,
-               section="action", growth="linear")
+               section="action", growth="sub-linear: the bound is one matrix product over the gallery, the "
+               "exact DTW about one sequence per class")
 
 
 def _action_splits() -> list[tuple[str, str | None]]:

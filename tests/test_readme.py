@@ -266,7 +266,7 @@ def test_the_performance_renderer_says_goals_met_and_missed():
     text = render(run)
     assert "| fast | 12.3x | ref | ≥ 10.0x | yes | 5.00x |" in text
     assert "| slow | 0.250 ms |  | ≤ 0.100 ms | **no** |  |" in text
-    assert "| images | 10.0 | 100 |" in text and "| ms | 1.00 | 10.0 |" in text and "exponent 1.00" in text
+    assert "| images | 10 | 100 |" in text and "| ms | 1.00 | 10.0 |" in text and "exponent 1.00" in text
 
 
 def test_make_bench_parts_merge_into_one_run_or_are_refused(tmp_path):

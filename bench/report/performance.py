@@ -107,6 +107,11 @@ def _num(value: float) -> str:
     return f"{value:,.{digits}f}"
 
 
+def _size(value: float) -> str:
+    """A table's size: whole numbers as they are (10, 1,000), others to three significant digits."""
+    return f"{int(value):,}" if float(value).is_integer() else _num(value)
+
+
 def _with_unit(value: float | None, unit: str) -> str:
     if value is None:
         return ""
@@ -150,7 +155,7 @@ def render(data: dict) -> str:
                              f"{_goal(f)} | {_met(f)} | {_with_unit(f.get('floor'), f['unit'])} |")
             lines.append("")
         for _, t in tabs:
-            head = " | ".join(_num(s) for s in t["sizes"])
+            head = " | ".join(_size(s) for s in t["sizes"])
             cells = " | ".join(_num(1000 * s) for s in t["seconds"])
             lines += [f"{t['what']} (expected {t['growth']}; measured exponent {t['exponent']:.2f}):", "",
                       f"| {t['size']} | {head} |", "|---" * (len(t["sizes"]) + 1) + "|",
