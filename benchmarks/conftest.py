@@ -22,13 +22,19 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="write this run's figures (values, goals, floors, growth tables, machine) to PATH")
 
 
-def _best_of(fn: Callable[[], object], rounds: int) -> float:
+def _timings(fn: Callable[[], object], rounds: int, warmup: int = 0) -> list[float]:
+    for _ in range(warmup):
+        fn()
     times = []
     for _ in range(rounds):
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
-    return min(times)
+    return times
+
+
+def _best_of(fn: Callable[[], object], rounds: int) -> float:
+    return min(_timings(fn, rounds))
 
 
 @pytest.fixture
@@ -36,6 +42,13 @@ def best_of() -> Callable[[Callable[[], object], int], float]:
     """``best_of(fn, rounds)``: the fastest of ``rounds`` wall-clock runs of ``fn()``, in seconds (the
     reference side of a speed ratio; our side is timed by pytest-benchmark)."""
     return _best_of
+
+
+@pytest.fixture
+def timings() -> Callable[..., list[float]]:
+    """``timings(fn, rounds, warmup=0)``: the wall-clock seconds of each of ``rounds`` runs of ``fn()`` after
+    ``warmup`` untimed ones (a reference timed the way pytest-benchmark times ours, e.g. for its median)."""
+    return _timings
 
 
 class Perf:

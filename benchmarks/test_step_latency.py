@@ -13,8 +13,6 @@ times are not asserted here (they only compare on one kind of machine): ``bench 
 against the stored run of the same machine kind; the ratio to the reference is asserted.
 """
 
-import time
-
 import numpy as np
 import pytest
 
@@ -77,7 +75,7 @@ def _time(benchmark, perf, name: str, step, section: str = "fusion") -> float | 
 
 
 @pytest.mark.parametrize("method", FUSION_METHODS)
-def test_fusion_step(benchmark, perf, method, fusion_fold):
+def test_fusion_step(benchmark, perf, timings, method, fusion_fold):
     train, episode = fusion_fold
     model = baselines.get(method)()
     model.fit(train, "fusion")
@@ -95,14 +93,7 @@ def test_fusion_step(benchmark, perf, method, fusion_fold):
     np.testing.assert_allclose(step(), ref_step(), rtol=0, atol=1e-9)
     if ms is None:
         return
-    for _ in range(5):
-        ref_step()
-    times = []
-    for _ in range(50):
-        t = time.perf_counter()
-        ref_step()
-        times.append(time.perf_counter() - t)
-    ref_ms = float(np.median(times)) * 1000.0
+    ref_ms = float(np.median(timings(ref_step, 50, warmup=5))) * 1000.0
     perf.figure(f"fusion.ratio.{method}", ref_ms / ms, unit="x", floor=3.0, section="fusion",
                 what=f"`{method}` step, closed-form propagation vs re-running the filter through the "
                      f"{episode.streams[1].delay * 1000:.0f} ms buffer (same poses to 1e-9 m)",

@@ -27,7 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["PAD", "stripped_length", "padded", "parse_tokens", "parse_or_none"]
+__all__ = ["PAD", "stripped_length", "padded", "padded_lines", "token_starts", "parse_tokens", "parse_or_none"]
 
 PAD = 16                      # bytes before the text in a padded buffer (a window reaches 16 back from a token's end)
 _CHUNK = 1 << 15              # tokens a step: each scratch array is 256 KiB
@@ -70,6 +70,21 @@ def padded(text: bytes | memoryview) -> np.ndarray:
     buf[:PAD] = buf[PAD + len(text):] = ord("~")
     buf[PAD:PAD + len(text)] = np.frombuffer(text, dtype=np.uint8)
     return buf
+
+
+def padded_lines(data: bytes, end: int) -> np.ndarray:
+    """:func:`padded` of the lines ``data[:end]``, CR LF endings taken as LF (no copy of ``data`` without CRs)."""
+    body = data[:end].replace(b"\r\n", b"\n") if data.find(b"\r", 0, end) >= 0 else memoryview(data)[:end]
+    return padded(body)
+
+
+def token_starts(ends: np.ndarray) -> np.ndarray:
+    """Where each token of a :func:`padded` buffer starts, given where each ends (``ends``, the offsets of the one-byte
+    separators after them): the first at ``PAD``, every other one byte after the previous token's end."""
+    starts = np.empty_like(ends)
+    starts[0] = PAD
+    np.add(ends[:-1], 1, out=starts[1:])
+    return starts
 
 
 def parse_or_none(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray,

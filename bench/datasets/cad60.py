@@ -171,8 +171,7 @@ def _parse_lines_fast(data: bytes, end: int) -> np.ndarray | None:
     every field lies between two commas; each field then as the slow path reads it (:mod:`bench.core.decimal_text`
     reads the decimals at once, ``float`` the rest), finite. Any miss returns None.
     """
-    body = data[:end].replace(b"\r\n", b"\n") if data.find(b"\r", 0, end) >= 0 else memoryview(data)[:end]
-    buf = decimal_text.padded(body)
+    buf = decimal_text.padded_lines(data, end)
     ends = np.flatnonzero(buf == ord(","))                     # (T * 171,) every comma; the padding holds none
     if not len(ends) or len(ends) % VALUES_PER_LINE:
         return None
@@ -180,9 +179,7 @@ def _parse_lines_fast(data: bytes, end: int) -> np.ndarray | None:
     line_ends = ends[VALUES_PER_LINE - 1::VALUES_PER_LINE] + 1
     if np.count_nonzero(buf == ord("\n")) != t or not (buf.take(line_ends) == ord("\n")).all():
         return None
-    starts = np.empty_like(ends)
-    starts[0] = decimal_text.PAD
-    np.add(ends[:-1], 1, out=starts[1:])
+    starts = decimal_text.token_starts(ends)
     starts[VALUES_PER_LINE::VALUES_PER_LINE] += 1              # a line's first field starts after the newline
     values = decimal_text.parse_or_none(buf, starts, ends, _field_value)
     return None if values is None else values.reshape(t, VALUES_PER_LINE)

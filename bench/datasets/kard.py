@@ -95,17 +95,14 @@ def _parse_lines_fast(data: bytes, end: int) -> np.ndarray | None:
     read as the slow path reads it (:mod:`bench.core.decimal_text` for the decimals at once, ``float`` for the
     rest), finite. Any miss (tabs, double spaces, a bad field) returns None.
     """
-    body = data[:end].replace(b"\r\n", b"\n") if data.find(b"\r", 0, end) >= 0 else memoryview(data)[:end]
-    buf = decimal_text.padded(body)
+    buf = decimal_text.padded_lines(data, end)
     ends = np.flatnonzero(buf <= ord(" "))                     # (3L,) every space, newline or control byte
     lines = len(ends) // 3
     # L newlines, each the third separator of its line, and 2L spaces: so the others are the spaces
     if (not lines or len(ends) % 3 or np.count_nonzero(buf == ord(" ")) != 2 * lines
             or not (buf.take(ends[2::3]) == ord("\n")).all()):
         return None
-    starts = np.empty_like(ends)
-    starts[0] = decimal_text.PAD
-    np.add(ends[:-1], 1, out=starts[1:])
+    starts = decimal_text.token_starts(ends)
     values = decimal_text.parse_or_none(buf, starts, ends, float)
     return None if values is None else values.reshape(-1, 3)
 

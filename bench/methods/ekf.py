@@ -54,10 +54,11 @@ class PolynomialMotionFilter:
     Every step is a handful of whole-array operations for all joints at once: the covariance prediction
     ``F P Fᵀ`` is one product with ``F ⊗ F`` on the row-major flattened covariances, and a measurement of a
     contiguous run of joints (the usual case) is applied through a slice, not an index array. The covariance
-    recursion does not depend on the measured values, and in steady state it sits at a fixed point, so each
-    covariance step (and its gains) is remembered by the bytes of the covariance it started from and looked up
-    the next time: the same numbers, computed once. Remembered covariances are read-only arrays shared with
-    the filter's copies; a step replaces ``P``, never writes into it.
+    recursion does not depend on the measured values, and in steady state it settles into a fixed point or, by
+    rounding, a short cycle of values (a few dozen on the shipped sets), so each covariance step (and its gains)
+    is remembered by the bytes of the covariance it started from and looked up the next time: the same numbers,
+    computed once. Remembered covariances are read-only arrays shared with the filter's copies; a step replaces
+    ``P``, never writes into it.
     """
 
     _MEMO_SIZE = 512
@@ -98,6 +99,10 @@ class PolynomialMotionFilter:
 
     def predict(self) -> None:
         self.x = self.x @ self._FT
+        self.predict_covariance()
+
+    def predict_covariance(self) -> None:
+        """The covariance half of :meth:`predict`: ``P = F P Fᵀ + Q``."""
         key = ("predict", self.P.tobytes())
         P = self._memo.get(key)
         if P is None:
@@ -132,7 +137,9 @@ class PolynomialMotionFilter:
         if js.size:
             self._correct(js, zs, std)
 
-    def _correct(self, js: np.ndarray | slice, zs: np.ndarray, std: float) -> None:
+    def correct_covariance(self, js: np.ndarray | slice, std: float) -> np.ndarray:
+        """The covariance half of a measurement of joints ``js`` (all seen) with noise ``std``: ``P`` updated;
+        returns the Kalman gains ``(Js, n)``, which depend on the covariance only."""
         which = (js.start, js.stop) if isinstance(js, slice) else js.tobytes()
         key = ("correct", which, std, self.P.tobytes())
         found = self._memo.get(key)
@@ -145,6 +152,10 @@ class PolynomialMotionFilter:
             new.setflags(write=False)
             found = self._remember(key, (K, new))
         K, self.P = found
+        return K
+
+    def _correct(self, js: np.ndarray | slice, zs: np.ndarray, std: float) -> None:
+        K = self.correct_covariance(js, std)
         innov = zs - self.x[js, :, 0]                          # (Js, 3)
         self.x[js] += innov[:, :, None] * K[:, None, :]
 
@@ -178,13 +189,14 @@ class _OnlineFusion:
     Propagating the lagged filter to the present through the buffered real-time measurements is linear in the
     lagged state and in those measurements, with coefficients that depend only on the lagged covariance and on
     how many frames are buffered. In steady state (every joint seen, no dropout in the buffer) the covariance of
-    the lagged filter reaches a fixed point, so the coefficients are computed once per covariance and reused:
+    the lagged filter settles into a fixed point or a short cycle, so the coefficients are computed once per
+    covariance and reused:
     the present pose is then two small products, instead of re-running the filter through every buffered frame.
     Other frames (start-up, dropouts) re-run the filter as it is written in :meth:`_propagate_by_filter`. The
     two agree to rounding (tests/test_fusion.py checks 1e-9 m on whole episodes).
     """
 
-    _MAX_MAPS = 256                                            # covariances remembered (a fixed point needs 1)
+    _MAX_MAPS = 256                                            # covariances remembered (a steady cycle: ~50)
 
     def __init__(self, inp: FusionInputs, cfg, make_filter: Callable[[int, float], PolynomialMotionFilter], *,
                  reprocess: bool = False):
@@ -220,23 +232,20 @@ class _OnlineFusion:
             self.map_hits += 1
             return found
         self.map_misses += 1
-        f = self.lagged
+        f = self.lagged.copy()                                 # the filter's own covariance steps and gains,
+        f._memo = {}                                           # remembered apart from the running filter's
         j, n = f.P.shape[:2]
-        up = np.arange(j)[self.upper_index]
-        r = self.upper_std ** 2
-        P = f.P.copy()
+        up = self.upper_index
         M = np.broadcast_to(np.eye(n), (j, n, n)).copy()      # x_now = M x_lag + Σ_i N_i z_i, per joint
-        N = np.zeros((up.size, frames, n))
+        N = np.zeros((M[up].shape[0], frames, n))
         for i in range(frames):
-            P = (P.reshape(j, n * n) @ f._FFT + f._Qv).reshape(j, n, n)
+            f.predict_covariance()
             M = f.F @ M
             N = N @ f._FT
-            col = P[up, :, 0]
-            K = col / (col[:, :1] + r)                         # (Ju, n), the filter's gains
+            K = f.correct_covariance(up, self.upper_std)      # (Ju, n)
             M[up] -= K[:, :, None] * M[up, :1, :]
             N -= K[:, None, :] * N[:, :, :1]
             N[:, i] += K
-            P[up] = P[up] - K[:, :, None] * P[up, :1, :]
         found = (np.ascontiguousarray(M[:, 0, :]), np.ascontiguousarray(N[:, :, 0]))
         if len(self._maps) >= self._MAX_MAPS:
             self._maps.clear()

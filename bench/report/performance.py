@@ -14,7 +14,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import re
 import sys
 from datetime import datetime, timezone
@@ -25,7 +24,8 @@ from bench.core import safe_io
 from bench.core.errors import ConfigError
 from bench.core.files import atomic_write_bytes
 from bench.core.paths import LEADERBOARDS, REPO_ROOT
-from bench.core.provenance import cpu_model, git_state, package_versions
+from bench.core.provenance import git_state, package_versions
+from bench.report.latency_gate import fingerprint
 
 __all__ = ["DEFAULT_PERFORMANCE", "write_run", "load", "merge", "render", "update_readme", "SECTIONS"]
 
@@ -54,8 +54,7 @@ def write_run(path: str | os.PathLike, figures: dict[str, dict], tables: dict[st
         "command": "python -m pytest " + " ".join(str(a) for a in argv),
         "finished_at": datetime.now(timezone.utc).replace(microsecond=0).isoformat(),
         "git_commit": sha, "git_dirty": dirty,
-        "machine": {"cpu": cpu_model(), "cpu_count": os.cpu_count(), "python": platform.python_version(),
-                    "packages": package_versions(_PACKAGES)},
+        "machine": {**fingerprint(), "packages": package_versions(_PACKAGES)},
         "figures": figures, "tables": tables,
     }
     atomic_write_bytes(Path(path), (json.dumps(data, indent=2, sort_keys=True) + "\n").encode())

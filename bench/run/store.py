@@ -262,7 +262,7 @@ class Store:
         path = self.record_path(stem)
         if not path.is_file():
             return None
-        return record_from_json(_text(path), path)
+        return self._read(path)
 
     def matches(self, stem: str, key: CellKey) -> bool:
         """True when the stored record for ``stem`` has exactly this key (so the cell need not run again)."""

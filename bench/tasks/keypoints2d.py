@@ -281,6 +281,22 @@ def _gt_unit(ep: Episode) -> _Unit:
         pred=np.full((m, k, 3), np.nan))
 
 
+def _prediction_arrays(ep: Episode, pred: Prediction) -> tuple[np.ndarray, np.ndarray | None]:
+    """``pred``'s keypoints ``(T, P, K, 3)`` (x, y, score; a missing score channel as NaN) and person scores
+    ``(T, P)`` or None, checked against the person boxes of ``ep``."""
+    t_n, p_n, k = np.asarray(ep.joints2d).shape[:3]
+    pj = np.asarray(pred.joints2d, dtype=np.float64)
+    if pj.ndim != 4 or pj.shape[:3] != (t_n, p_n, k) or pj.shape[3] not in (2, 3):
+        raise MethodError(f"episode {ep.id!r}: expected joints2d of shape ({t_n}, {p_n}, {k}, 3) (one slot per "
+                          f"person box, layout {ep.skeleton.name}), got {pj.shape}")
+    if pj.shape[3] == 2:
+        pj = np.concatenate([pj, np.full(pj.shape[:3] + (1,), np.nan)], axis=-1)
+    ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
+    if ps is not None and ps.shape != (t_n, p_n):
+        raise MethodError(f"episode {ep.id!r}: expected person scores of shape ({t_n}, {p_n}), got {ps.shape}")
+    return pj, ps
+
+
 def _detections(pj: np.ndarray, ps: np.ndarray | None, frames: np.ndarray):
     """``(i, t, p, xy (K, 2), score)`` of every detection: each scored frame ``frames[i] = t`` and person box ``p`` with
     a finite keypoint; the score is the person score, else the mean keypoint score, else 1."""
@@ -312,10 +328,7 @@ def coco_results(episodes: Sequence[Episode], predictions: Sequence[Prediction])
         pred = by_id.get(ep.id)
         if pred is None or pred.joints2d is None:
             continue
-        pj = np.asarray(pred.joints2d, dtype=np.float64)
-        if pj.shape[-1] == 2:
-            pj = np.concatenate([pj, np.full(pj.shape[:-1] + (1,), np.nan)], axis=-1)
-        ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
+        pj, ps = _prediction_arrays(ep, pred)
         for _, t, p, xy, score in _detections(pj, ps, np.arange(pj.shape[0])):
             ok = np.isfinite(xy).all(axis=1)
             v = np.where(ok, np.nan_to_num(pj[t, p, :, 2], nan=1.0), 0.0)
@@ -329,16 +342,8 @@ def _with_predictions(unit: _Unit, ep: Episode, pred: Prediction | None) -> _Uni
     """``unit`` with detections and slot predictions from ``pred`` (None: every person missed)."""
     if pred is None or pred.joints2d is None:
         return unit
-    t_n, p_n, k = np.asarray(ep.joints2d).shape[:3]
-    pj = np.asarray(pred.joints2d, dtype=np.float64)
-    if pj.ndim != 4 or pj.shape[:3] != (t_n, p_n, k) or pj.shape[3] not in (2, 3):
-        raise MethodError(f"episode {ep.id!r}: expected joints2d of shape ({t_n}, {p_n}, {k}, 3) (one slot per "
-                          f"person box, layout {ep.skeleton.name}), got {pj.shape}")
-    if pj.shape[3] == 2:
-        pj = np.concatenate([pj, np.full(pj.shape[:3] + (1,), np.nan)], axis=-1)
-    ps = None if pred.scores is None else np.asarray(pred.scores, dtype=np.float64)
-    if ps is not None and ps.shape != (t_n, p_n):
-        raise MethodError(f"episode {ep.id!r}: expected person scores of shape ({t_n}, {p_n}), got {ps.shape}")
+    k = np.asarray(ep.joints2d).shape[2]
+    pj, ps = _prediction_arrays(ep, pred)
     img, kps, scores = [], [], []
     for i, _, _, xy, score in _detections(pj, ps, _scored_frames(ep)):
         img.append(i)
