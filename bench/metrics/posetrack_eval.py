@@ -71,7 +71,7 @@ from bench.metrics.tracking import _mm_update, _poseval_finals
 __all__ = [
     "JOINTS", "JOINT_LABELS", "GROUPS", "MIN_SCORE", "DIST_THRESH", "PTFrame", "PoseTrackEval",
     "head_size", "points_inside", "remove_ignored_points", "cleanup_data", "assign_gt_multi", "compute_rpc",
-    "voc_ap", "ap_metrics", "tracking_metrics", "evaluate", "get_cum",
+    "voc_ap", "ap_metrics", "tracking_metrics", "evaluate", "get_cum", "APUnit", "ap_unit", "ap_over",
 ]
 
 # poseval eval_helpers.Joint(): index -> name (head_bottom is poseval's "neck")
@@ -252,6 +252,45 @@ def ap_metrics(scores: Sequence[np.ndarray], labels: Sequence[np.ndarray],
     return ap, pre, rec
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class APUnit:
+    """One sequence's part of ``evaluateAP``: per joint the scores and labels of its detections (frame order),
+    and its annotated GT joints. AP over several sequences is :func:`ap_over` of their units, so a bootstrap
+    over sequences reassigns nothing."""
+
+    scores: tuple[np.ndarray, ...]   # per joint (D_j,)
+    labels: tuple[np.ndarray, ...]   # per joint (D_j,) bool
+    n_gt: np.ndarray                 # (15,)
+
+
+def _ap_unit(assigned: Sequence[_Assigned], frames: Sequence[PTFrame]) -> APUnit:
+    if not frames:
+        empty = tuple(np.zeros(0) for _ in range(N_JOINTS))
+        return APUnit(empty, tuple(np.zeros(0, bool) for _ in range(N_JOINTS)), np.zeros(N_JOINTS, np.int64))
+    sc = np.concatenate([f.pr_scores.reshape(-1, N_JOINTS) for f in frames])
+    hp = np.concatenate([a.has_pr.reshape(-1, N_JOINTS) for a in assigned])
+    lb = np.concatenate([a.labels.reshape(-1, N_JOINTS) for a in assigned])
+    return APUnit(tuple(sc[hp[:, j], j] for j in range(N_JOINTS)), tuple(lb[hp[:, j], j] for j in range(N_JOINTS)),
+                  np.sum([a.n_gt for a in assigned], axis=0))
+
+
+def ap_unit(frames: Sequence[PTFrame], dist_thresh: float = DIST_THRESH) -> APUnit:
+    """One sequence's frames (file order) -> its :class:`APUnit`, after ``cleanupData`` and
+    ``removeIgnoredPoints`` as :func:`evaluate` applies them."""
+    kept = [remove_ignored_points(f) for f in cleanup_data(frames)]
+    return _ap_unit([assign_gt_multi(f, dist_thresh) for f in kept], kept)
+
+
+def ap_over(units: Sequence[APUnit]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """AP, precision, recall ``(16,)`` (:func:`ap_metrics`) of the sequences ``units`` pooled in that order
+    (repeats allowed): the numbers :func:`evaluate` gives for those sequences."""
+    if not units:
+        raise MetricError("expected at least one sequence, got none")
+    return ap_metrics([np.concatenate([u.scores[j] for u in units]) for j in range(N_JOINTS)],
+                      [np.concatenate([u.labels[j] for u in units]) for j in range(N_JOINTS)],
+                      np.sum([u.n_gt for u in units], axis=0))
+
+
 def tracking_metrics(sequences: Sequence[Sequence[_Assigned | None]],
                      frames: Sequence[Sequence[PTFrame]],
                      dist_thresh: float = DIST_THRESH) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], int]:
@@ -297,22 +336,11 @@ def evaluate(sequences: Mapping[str, Sequence[PTFrame]], dist_thresh: float = DI
         raise MetricError("expected at least one sequence, got none")
     kept = {name: [remove_ignored_points(f) for f in cleanup_data(fr)] for name, fr in sequences.items()}
     assigned = {name: [assign_gt_multi(f, dist_thresh) for f in fr] for name, fr in kept.items()}
-    flat_f = [f for fr in kept.values() for f in fr]
-    flat_a = [a for aa in assigned.values() for a in aa]
-    if flat_f:
-        sc = np.concatenate([f.pr_scores.reshape(-1, N_JOINTS) for f in flat_f])
-        hp = np.concatenate([a.has_pr.reshape(-1, N_JOINTS) for a in flat_a])
-        lb = np.concatenate([a.labels.reshape(-1, N_JOINTS) for a in flat_a])
-        n_gt = np.sum([a.n_gt for a in flat_a], axis=0)
-    else:
-        sc = hp = lb = np.zeros((0, N_JOINTS))
-        n_gt = np.zeros(N_JOINTS)
-    ap, pre, rec = ap_metrics([sc[hp[:, j], j] for j in range(N_JOINTS)],
-                              [lb[hp[:, j], j] for j in range(N_JOINTS)], n_gt)
+    ap, pre, rec = ap_over([_ap_unit(assigned[n], kept[n]) for n in kept])
     multi = [name for name in kept if len(kept[name]) >= 2]
     mot, counts, fed = tracking_metrics([assigned[n] for n in multi], [kept[n] for n in multi], dist_thresh)
     return PoseTrackEval(ap=ap, ap_precision=pre, ap_recall=rec, mota=mot["mota"], motp=mot["motp"],
-                         precision=mot["precision"], recall=mot["recall"], counts=counts, n_frames=len(flat_f),
+                         precision=mot["precision"], recall=mot["recall"], counts=counts, n_frames=sum(len(fr) for fr in kept.values()),
                          n_tracked_frames=fed,
                          untracked_sequences=tuple(n for n in kept if len(kept[n]) == 1))
 

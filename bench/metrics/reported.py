@@ -13,8 +13,10 @@ __all__ = ["REPORTED"]
 
 REPORTED: tuple[Metric, ...] = (
     # keypoints2d
-    Metric("pckh@0.5", "higher", "%", "PCKh at 0.5 head size (PoseTrack head boxes; MPII head_top-upper_neck "
-           "substitute), strict <, count-weighted"),
+    Metric("poseval_ap", "higher", "%", "PoseTrack's own AP (poseval evaluateAP): per joint, detections matched "
+           "at PCKh 0.5 (<=, head boxes), VOC AP; mean over poseval's 15 joints"),
+    Metric("pckh@0.5", "higher", "%", "PCKh at 0.5 head size (head boxes: PoseTrack's, MPII's official; the "
+           "calibrated head_top-upper_neck substitute where a set has none), strict <, count-weighted"),
     Metric("kp_accuracy", "higher", "fraction", "keypoint accuracy: correct / emitted labelled keypoints, "
            "correct = within 0.05 x GT box longer side"),
     Metric("kp_recall", "higher", "fraction", "keypoint recall: correct / labelled keypoints (PCK@0.05 box)"),

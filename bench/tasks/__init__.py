@@ -21,7 +21,8 @@ TASKS: dict[str, Task] = {
         "keypoints2d", "2D keypoints of every person in an image (top-down, ground-truth person boxes)",
         inputs=("frames", "boxes"), targets=("joints2d",), prediction=("joints2d", "scores"),
         metrics=metric_specs(
-            *(f"oks_{f}" for f in ("ap", "ap50", "ap75", "apm", "apl", "ar", "ar50", "ar75", "arm", "arl")),
+            "oks_ap", "poseval_ap",
+            *(f"oks_{f}" for f in ("ap50", "ap75", "apm", "apl", "ar", "ar50", "ar75", "arm", "arl")),
             "pckh@0.5", "kp_accuracy", "kp_recall", "kp_f", "oks_ap_blur_drop", "oks_ap_occlusion_drop",
             "pckh_blur_drop", "pckh_occlusion_drop"),
         primary="oks_ap", default_split="test"),

@@ -23,6 +23,15 @@ Scoring, per dataset layout (only frames ``Episode.labelled`` marks, where the a
   calibrated to the official head size (:data:`bench.metrics.pck.SEGMENT_TO_HEAD_SIZE`); every row names its
   source. MMPose's strict ``d < 0.5``; MPII's mean masks pelvis and thorax, other layouts average all joints
   (count-weighted). ``bench score mpii`` gives the official file-level numbers (HRNet's ``<=``, both means).
+- **PoseTrack's own AP** (``poseval_ap``, layouts with poseval's 15 joints and a head box for every GT person:
+  posetrack18): poseval's ``evaluateAP`` through :mod:`bench.metrics.posetrack_eval`, the same arrays ``bench
+  score posetrack`` builds from files: per scored frame, every annotated person (its ``track_ids`` slot) is a GT
+  person with its head box and the frame's ignore polygons (``meta["ignore_regions"]``), every slot with a
+  finite predicted keypoint a predicted person, each keypoint a detection scored by its keypoint score
+  (poseval's ``-9999`` where NaN); a point is absent only where it is exactly ``(0, 0, 0)`` or not finite.
+  Matching is poseval's (PCKh 0.5 inclusive, ``assignGTmulti``), not the box slots. The value is the mean AP over
+  the 15 joints (poseval's "Total"); per-joint AP, precision, recall and the printed group columns are in the
+  record's extras. Its CI resamples videos (the OKS resamples).
 - **Keypoint accuracy / recall / F** at a PCK threshold (paper 000 Table 3 reports "Accuracy, Recall, F value"
   without defining them; this is the definition used here). Over GT persons with at least one labelled joint
   (``v > 0``), with ``s`` = the longer side of the person's GT box (the labelled keypoints' extent where there is
@@ -71,6 +80,9 @@ from bench.metrics.coco import (
     CocoKeypointGT,
     evaluate_keypoints,
 )
+from bench.metrics.posetrack_eval import JOINTS as POSEVAL_JOINTS
+from bench.metrics.posetrack_eval import JOINT_LABELS as POSEVAL_LABELS
+from bench.metrics.posetrack_eval import GROUPS, MIN_SCORE, APUnit, PTFrame, ap_over, ap_unit, get_cum, head_size
 from bench.metrics.pck import (
     MPII_HEAD_SC_BIAS,
     MPII_MEAN_EXCLUDED,
@@ -173,6 +185,7 @@ class _Evaluation:
     head_sources: list[str]                         # where the PCKh head sizes came from
     tempo: dict[str, _Scores]                       # the clean condition per tempo, where there are several
     unit_values: dict[str, np.ndarray] = field(default_factory=dict)   # ranked metrics on each unit alone
+    poseval: dict[str, Any] | None = None           # clean poseval AP: total, per joint, resampled totals
 
 
 @dataclass(eq=False)
@@ -283,6 +296,49 @@ def _gt_unit(ep: Episode) -> _Unit:
         pred=np.full((m, k, 3), np.nan))
 
 
+def _poseval_table(ep: Episode) -> np.ndarray | None:
+    """The layout's index of each of poseval's 15 joints, or None where the layout lacks one of them."""
+    names = ep.skeleton.joints
+    if not all(j in names for j in POSEVAL_JOINTS):
+        return None
+    return np.array([names.index(j) for j in POSEVAL_JOINTS])
+
+
+def _poseval_frames(ep: Episode, pred: Prediction | None, table: np.ndarray) -> list[PTFrame] | None:
+    """``ep``'s scored frames as poseval reads them (module doc), or None where a GT person has no head box."""
+    j = np.asarray(ep.joints2d, dtype=np.float64)[:, :, table]                  # (T, P, 15, 3)
+    t_n, p_n, k = j.shape[:3]
+    tracks = (np.asarray(ep.track_ids) if ep.track_ids is not None
+              else np.where((np.isfinite(j[..., :2]).all(-1) & (j[..., 2] > 0)).any(-1), 0, -1))
+    heads = np.asarray(ep.head_boxes, dtype=np.float64) if ep.head_boxes is not None else None
+    regions = ep.meta.get("ignore_regions") if hasattr(ep.meta, "get") else None
+    if pred is None:
+        pj = np.full((t_n, p_n, len(table), 3), np.nan)
+    else:
+        pj, _ = _prediction_arrays(ep, pred)
+        pj = pj[:, :, table]
+
+    def present(k: np.ndarray) -> np.ndarray:
+        return np.isfinite(k[..., :2]).all(-1) & ~((k[..., 0] == 0) & (k[..., 1] == 0) & (k[..., 2] == 0))
+
+    out = []
+    for t in _scored_frames(ep):
+        g = np.flatnonzero(tracks[t] >= 0)
+        if heads is None or not np.isfinite(heads[t, g]).all():
+            return None
+        gk, pk = j[t, g], pj[t]
+        gxy = np.where(present(gk)[..., None], gk[..., :2], np.nan)
+        has = np.isfinite(pk[..., :2]).all(-1)
+        pp = np.flatnonzero(has.any(-1))
+        pxy = np.where(present(pk[pp])[..., None], pk[pp, :, :2], np.nan)
+        sc = np.where(np.isfinite(pk[pp, :, 2]), pk[pp, :, 2], MIN_SCORE)
+        out.append(PTFrame(gt_xy=gxy.reshape(len(g), k, 2), gt_head=head_size(heads[t, g]),
+                           gt_ids=tracks[t, g].astype(np.int64), pr_xy=pxy.reshape(len(pp), k, 2),
+                           pr_scores=sc.reshape(len(pp), k), pr_ids=pp.astype(np.int64),
+                           ignore=tuple(regions[t]) if regions is not None and t < len(regions) else ()))
+    return out
+
+
 def _prediction_arrays(ep: Episode, pred: Prediction) -> tuple[np.ndarray, np.ndarray | None]:
     """``pred``'s keypoints ``(T, P, K, 3)`` (x, y, score; a missing score channel as NaN) and person scores
     ``(T, P)`` or None, checked against the person boxes of ``ep``."""
@@ -387,7 +443,8 @@ class Keypoints2DTask(TaskBase):
     def protocol_hash(self) -> str:
         # v2: per-tempo values of GROUP_METRICS (``oks_ap[slow]``, ...) where the episodes have several tempos
         # v3: the head-size substitute calibrated to the official MPII head size (0.75 x the segment)
-        return stable_hash({"task": "keypoints2d", "v": 3, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
+        # v4: poseval_ap (PoseTrack's own AP) where the layout has poseval's joints and every GT person a head box
+        return stable_hash({"task": "keypoints2d", "v": 4, "metrics": list(_SPECS), "groups": {"tempo": GROUP_METRICS},
                             **asdict(self.protocol)})
 
     def inputs_hash(self) -> str:
@@ -553,13 +610,34 @@ class Keypoints2DTask(TaskBase):
             groups[g] = _Scores(len(idx), self._ratio_values(clean_sums, idx), stats, stats_draws,
                                 self._ratio_values(clean_sums, g_draws) if resample else None)
         head_src = sorted({u.head_source for u in clean_units if u.head_source})
+        poseval = self._poseval(clean_eps, predictions, oks_draws if resample else None)
         unit_values: dict[str, np.ndarray] = {}
         if resample:     # the ranked metrics on each unit alone (clean condition), for paired tests across records
             unit_values["pckh@0.5"] = self._ratio_values(clean_sums, full[:, None])["pckh@0.5"]
             if sigmas is not None:
                 own = np.array([self._oks(clean_units, np.array([u]), sigmas, use_area)[0] for u in full])
                 unit_values["oks_ap"] = np.where(own > -1, own, np.nan)
-        return _Evaluation(ids, first, out, use_area, head_src, groups, unit_values)
+        return _Evaluation(ids, first, out, use_area, head_src, groups, unit_values, poseval)
+
+    @staticmethod
+    def _poseval(clean: Sequence[Episode], predictions: Sequence[Prediction],
+                 draws: np.ndarray | None) -> dict[str, Any] | None:
+        """poseval's AP over the clean episodes (one :class:`APUnit` per video) and over each row of ``draws``;
+        None where the layout or the annotations do not support it (module doc)."""
+        table = _poseval_table(clean[0])
+        if table is None:
+            return None
+        by_id = {p.episode_id: p for p in predictions}
+        units: list[APUnit] = []
+        for ep in clean:
+            frames = _poseval_frames(ep, by_id.get(ep.id), table)
+            if frames is None:
+                return None
+            units.append(ap_unit(frames))
+        ap, pre, rec = ap_over(units)
+        totals = (None if draws is None else
+                  np.array([ap_over([units[i] for i in row])[0][-1] for row in draws]))
+        return {"ap": ap, "precision": pre, "recall": rec, "draws": totals}
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
         ev = self._evaluate(episodes, predictions, seed)
@@ -579,6 +657,11 @@ class Keypoints2DTask(TaskBase):
                     if r.oks[i] > -1:
                         v[f"oks_{f.lower()}"] = (r.oks[i], r.oks_draws[:, i],
                                                  f"{_SPECS[f'oks_{f.lower()}'].description}; {oks_scale}; {boxes}")
+            if r is clean and ev.poseval is not None and np.isfinite(ev.poseval["ap"][-1]):
+                v["poseval_ap"] = (ev.poseval["ap"][-1], ev.poseval["draws"],
+                                   "poseval evaluateAP (PoseTrack's own AP): PCKh 0.5 inclusive with the GT head "
+                                   "boxes, assignGTmulti matching, VOC AP per joint, mean over its 15 joints; "
+                                   f"ignore regions applied; {boxes}")
             if np.isfinite(r.ratio["pckh@0.5"]):
                 v["pckh@0.5"] = (r.ratio["pckh@0.5"], r.ratio_draws["pckh@0.5"],
                                  f"PCKh@0.5 (d < 0.5, MMPose), head size from {' and '.join(head_src)}; "
@@ -649,6 +732,11 @@ class Keypoints2DTask(TaskBase):
             if r.oks is not None:
                 entry["oks"] = dict(zip(_OKS_FIELDS, r.oks))
             entry.update(r.tables)
+            if c == "none" and ev.poseval is not None:
+                entry["poseval"] = {k: dict(zip((*POSEVAL_LABELS, "total"), ev.poseval[k]))
+                                    for k in ("ap", "precision", "recall")}
+                entry["poseval"]["ap_columns"] = dict(zip((*(g for g, _ in GROUPS), "total"),
+                                                          get_cum(ev.poseval["ap"])))
             conditions["clean" if c == "none" else c] = entry
         tempo = {g: {"n": r.n, **r.ratio, **({"oks": dict(zip(_OKS_FIELDS, r.oks))} if r.oks is not None else {})}
                  for g, r in ev.tempo.items()}
