@@ -72,6 +72,7 @@ __all__ = [
     "JOINTS", "JOINT_LABELS", "GROUPS", "MIN_SCORE", "DIST_THRESH", "PTFrame", "PoseTrackEval",
     "head_size", "points_inside", "remove_ignored_points", "cleanup_data", "assign_gt_multi", "compute_rpc",
     "voc_ap", "ap_metrics", "tracking_metrics", "evaluate", "get_cum", "APUnit", "ap_unit", "ap_over",
+    "sequence_tracking_counts",
 ]
 
 # poseval eval_helpers.Joint(): index -> name (head_bottom is poseval's "neck")
@@ -324,6 +325,17 @@ def tracking_metrics(sequences: Sequence[Sequence[_Assigned | None]],
     counts = {"misses": miss, "switches": sw, "false_positives": fp, "objects": obj, "detections": det,
               "sum_dist": sum_d}
     return out, counts, fed
+
+
+def sequence_tracking_counts(frames: Sequence[PTFrame],
+                             dist_thresh: float = DIST_THRESH) -> dict[str, np.ndarray] | None:
+    """One sequence's part of ``evaluateTracking`` (after ``cleanupData`` and ``removeIgnoredPoints``): the
+    per-joint counts :func:`tracking_metrics` sums, ``(15,)`` each; None for a sequence with fewer than two
+    evaluated frames (poseval raises there; :func:`evaluate` lists it as untracked)."""
+    kept = [remove_ignored_points(f) for f in cleanup_data(frames)]
+    if len(kept) < 2:
+        return None
+    return tracking_metrics([[assign_gt_multi(f, dist_thresh) for f in kept]], [kept], dist_thresh)[1]
 
 
 def evaluate(sequences: Mapping[str, Sequence[PTFrame]], dist_thresh: float = DIST_THRESH) -> PoseTrackEval:

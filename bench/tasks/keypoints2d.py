@@ -24,12 +24,11 @@ Scoring, per dataset layout (only frames ``Episode.labelled`` marks, where the a
   source. MMPose's strict ``d < 0.5``; MPII's mean masks pelvis and thorax, other layouts average all joints
   (count-weighted). ``bench score mpii`` gives the official file-level numbers (HRNet's ``<=``, both means).
 - **PoseTrack's own AP** (``poseval_ap``, layouts with poseval's 15 joints and a head box for every GT person:
-  posetrack18): poseval's ``evaluateAP`` through :mod:`bench.metrics.posetrack_eval`, the same arrays ``bench
-  score posetrack`` builds from files: per scored frame, every annotated person (its ``track_ids`` slot) is a GT
-  person with its head box and the frame's ignore polygons (``meta["ignore_regions"]``), every slot with a
-  finite predicted keypoint a predicted person, each keypoint a detection scored by its keypoint score
-  (poseval's ``-9999`` where NaN); a point is absent only where it is exactly ``(0, 0, 0)`` or not finite.
-  Matching is poseval's (PCKh 0.5 inclusive, ``assignGTmulti``), not the box slots. The value is the mean AP over
+  posetrack18): poseval's ``evaluateAP`` through :mod:`bench.metrics.posetrack_eval` on the arrays ``bench score
+  posetrack`` builds from files (:mod:`bench.tasks.poseval_frames`: annotated persons with their head boxes and
+  the frames' ignore polygons; every slot with a finite predicted keypoint a predicted person, each keypoint a
+  detection scored by its keypoint score). Matching is poseval's (PCKh 0.5 inclusive, ``assignGTmulti``), not
+  the box slots. The value is the mean AP over
   the 15 joints (poseval's "Total"); per-joint AP, precision, recall and the printed group columns are in the
   record's extras. Its CI resamples videos (the OKS resamples).
 - **Keypoint accuracy / recall / F** at a PCK threshold (paper 000 Table 3 reports "Accuracy, Recall, F value"
@@ -80,9 +79,8 @@ from bench.metrics.coco import (
     CocoKeypointGT,
     evaluate_keypoints,
 )
-from bench.metrics.posetrack_eval import JOINTS as POSEVAL_JOINTS
 from bench.metrics.posetrack_eval import JOINT_LABELS as POSEVAL_LABELS
-from bench.metrics.posetrack_eval import GROUPS, MIN_SCORE, APUnit, PTFrame, ap_over, ap_unit, get_cum, head_size
+from bench.metrics.posetrack_eval import GROUPS, APUnit, ap_over, ap_unit, get_cum
 from bench.metrics.pck import (
     MPII_HEAD_SC_BIAS,
     MPII_MEAN_EXCLUDED,
@@ -92,6 +90,7 @@ from bench.metrics.pck import (
 )
 from bench.tasks import TASKS
 from bench.tasks.base import ComplexitySection, TaskBase
+from bench.tasks.poseval_frames import poseval_frames
 from bench.tasks.perturbations import PERTURBATIONS, MotionBlur, Occlusion, PerturbedFrames
 from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
@@ -294,49 +293,6 @@ def _gt_unit(ep: Episode) -> _Unit:
         vis=np.asarray(s["vis"], bool).reshape(m, k), norm=np.asarray(s["norm"], np.float64),
         head=np.asarray(s["head"], np.float64), head_source=", ".join(sorted(sources)),
         pred=np.full((m, k, 3), np.nan))
-
-
-def _poseval_table(ep: Episode) -> np.ndarray | None:
-    """The layout's index of each of poseval's 15 joints, or None where the layout lacks one of them."""
-    names = ep.skeleton.joints
-    if not all(j in names for j in POSEVAL_JOINTS):
-        return None
-    return np.array([names.index(j) for j in POSEVAL_JOINTS])
-
-
-def _poseval_frames(ep: Episode, pred: Prediction | None, table: np.ndarray) -> list[PTFrame] | None:
-    """``ep``'s scored frames as poseval reads them (module doc), or None where a GT person has no head box."""
-    j = np.asarray(ep.joints2d, dtype=np.float64)[:, :, table]                  # (T, P, 15, 3)
-    t_n, p_n, k = j.shape[:3]
-    tracks = (np.asarray(ep.track_ids) if ep.track_ids is not None
-              else np.where((np.isfinite(j[..., :2]).all(-1) & (j[..., 2] > 0)).any(-1), 0, -1))
-    heads = np.asarray(ep.head_boxes, dtype=np.float64) if ep.head_boxes is not None else None
-    regions = ep.meta.get("ignore_regions") if hasattr(ep.meta, "get") else None
-    if pred is None:
-        pj = np.full((t_n, p_n, len(table), 3), np.nan)
-    else:
-        pj, _ = _prediction_arrays(ep, pred)
-        pj = pj[:, :, table]
-
-    def present(k: np.ndarray) -> np.ndarray:
-        return np.isfinite(k[..., :2]).all(-1) & ~((k[..., 0] == 0) & (k[..., 1] == 0) & (k[..., 2] == 0))
-
-    out = []
-    for t in _scored_frames(ep):
-        g = np.flatnonzero(tracks[t] >= 0)
-        if heads is None or not np.isfinite(heads[t, g]).all():
-            return None
-        gk, pk = j[t, g], pj[t]
-        gxy = np.where(present(gk)[..., None], gk[..., :2], np.nan)
-        has = np.isfinite(pk[..., :2]).all(-1)
-        pp = np.flatnonzero(has.any(-1))
-        pxy = np.where(present(pk[pp])[..., None], pk[pp, :, :2], np.nan)
-        sc = np.where(np.isfinite(pk[pp, :, 2]), pk[pp, :, 2], MIN_SCORE)
-        out.append(PTFrame(gt_xy=gxy.reshape(len(g), k, 2), gt_head=head_size(heads[t, g]),
-                           gt_ids=tracks[t, g].astype(np.int64), pr_xy=pxy.reshape(len(pp), k, 2),
-                           pr_scores=sc.reshape(len(pp), k), pr_ids=pp.astype(np.int64),
-                           ignore=tuple(regions[t]) if regions is not None and t < len(regions) else ()))
-    return out
 
 
 def _prediction_arrays(ep: Episode, pred: Prediction) -> tuple[np.ndarray, np.ndarray | None]:
@@ -624,13 +580,11 @@ class Keypoints2DTask(TaskBase):
                  draws: np.ndarray | None) -> dict[str, Any] | None:
         """poseval's AP over the clean episodes (one :class:`APUnit` per video) and over each row of ``draws``;
         None where the layout or the annotations do not support it (module doc)."""
-        table = _poseval_table(clean[0])
-        if table is None:
-            return None
         by_id = {p.episode_id: p for p in predictions}
         units: list[APUnit] = []
         for ep in clean:
-            frames = _poseval_frames(ep, by_id.get(ep.id), table)
+            pred = by_id.get(ep.id)
+            frames = poseval_frames(ep, None if pred is None else _prediction_arrays(ep, pred)[0])
             if frames is None:
                 return None
             units.append(ap_unit(frames))

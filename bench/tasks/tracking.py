@@ -5,10 +5,13 @@ a slot is empty) and ``Prediction.track_ids (T, P)`` (int, -1 in empty slots), i
 
 Scored (see :data:`TRACKING_METRICS`, primary first):
 
-* ``mota_joint`` — PoseTrack per-joint MOTA at PCKh 0.5 (:func:`bench.metrics.tracking.pose_tracking_mota`,
-  poseval semantics: counts summed over videos per joint, MOTA per joint, mean over joints). Head size:
-  0.6 x head-box diagonal where the dataset has head boxes (PoseTrack, ``Episode.head_boxes``); otherwise the
-  declared substitute :func:`substitute_head_sizes` (COCO-17 sets such as dance have no head boxes).
+* ``mota_joint`` — PoseTrack per-joint MOTA at PCKh 0.5 (poseval semantics: counts summed over videos per
+  joint, MOTA per joint, mean over joints). Where the layout has poseval's 15 joints and every GT person a head
+  box (PoseTrack) it is poseval's own number, :func:`bench.metrics.posetrack_eval.sequence_tracking_counts` on
+  :mod:`bench.tasks.poseval_frames` (what ``bench score posetrack`` gives for the same files: its 15 joints,
+  labelled frames, ignore regions). Elsewhere :func:`bench.metrics.tracking.pose_tracking_mota` on the layout's
+  joints, with the declared substitute head size :func:`substitute_head_sizes` (COCO-17 sets such as dance
+  have no head boxes).
 * ``mota``, ``idf1`` — CLEAR MOTA and IDF1 on persons (TrackEval), boxes = the extent of each person's
   annotated (GT) / predicted joints, IoU similarity, threshold 0.5.
 * ``hota``, ``deta``, ``assa`` — HOTA on the same keypoint-extent boxes (TrackEval's ``HOTA``,
@@ -28,6 +31,9 @@ Scored (see :data:`TRACKING_METRICS`, primary first):
 Every metric has a seeded percentile-bootstrap 95 % CI over videos. Frames scored: ``Episode.labelled``
 where the dataset marks labelled frames, and only frames with at least one annotated person (as poseval).
 Causality is not required: the task is offline tracking.
+
+Kept as one module: one protocol, whose per-video counts (poseval, CLEAR, identity, HOTA, pose curves) and the
+pooling and bootstraps over videos that turn them into metrics are read together.
 """
 
 from __future__ import annotations
@@ -47,8 +53,11 @@ from bench.metrics.pose_hota import combine_pose_hota, pose_hota
 from bench.geometry.boxes import box_iou_xywh
 from bench.metrics.tracking import (PoseFrame, TrackFrame, clear_mot, combine_clear,
                                     combine_identity, head_size_xywh, identity_scores, pose_tracking_mota)
+from bench.metrics.posetrack_eval import JOINTS as POSEVAL_JOINTS
+from bench.metrics.posetrack_eval import sequence_tracking_counts
 from bench.tasks import TASKS
 from bench.tasks.base import TaskBase
+from bench.tasks.poseval_frames import poseval_frames
 from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = ["TRACKING_METRICS", "PAPER_MOVES", "TrackingProtocol", "TrackingTask", "keypoint_boxes",
@@ -131,7 +140,7 @@ def _head_sizes(ep: Episode, factor: float) -> np.ndarray:
 class _Video:
     """What one video contributes: counts to pool over videos, and the tables for the extras."""
 
-    joint_err: np.ndarray      # (J,) misses + switches + FPs
+    joint_err: np.ndarray      # (J,) misses + switches + FPs (poseval's 15 joints where ``poseval``)
     joint_obj: np.ndarray      # (J,) GT joint occurrences
     joint_sw: np.ndarray       # (J,) switches
     clear: object              # ClearMOT
@@ -141,6 +150,7 @@ class _Video:
     actions: dict              # move -> (weighted correct, weight, frames, segments)
     fit: tuple                 # (fitting frames timed, fitting frames after DTW, GT-track frames)
     dtw: tuple                 # (sum of relative DTW over paired tracks, number of tracks)
+    poseval: bool = False      # mota_joint's counts are poseval's own (bench.tasks.poseval_frames)
 
 
 class TrackingTask(TaskBase):
@@ -157,7 +167,8 @@ class TrackingTask(TaskBase):
                               f"curve_tol >= 0, got {asdict(p)}")
 
     def protocol_hash(self) -> str:
-        return stable_hash({"task": "tracking", "v": 1, **asdict(self.protocol),
+        # v2: mota_joint is poseval's own (15 joints, ignore regions) where the layout and head boxes allow it
+        return stable_hash({"task": "tracking", "v": 2, **asdict(self.protocol),
                             "metrics": [m.name for m in TRACKING_METRICS]}, default=None)
 
     def inputs_hash(self) -> str:
@@ -187,11 +198,12 @@ class TrackingTask(TaskBase):
         if j.ndim != 4 or j.shape[0] != T or j.shape[2] != J or j.shape[3] not in (2, 3) or ids.shape != j.shape[:2]:
             raise MethodError(f"episode {ep.id!r}: expected joints2d (T={T}, P, J={J}, 3) and track_ids (T, P), got "
                               f"{j.shape} and {ids.shape}")
-        return j[..., :2], ids.astype(np.int64)
+        return j, ids.astype(np.int64)
 
-    def _video(self, ep: Episode, pred: Prediction | None) -> _Video:
+    def _video(self, ep: Episode, pred: Prediction | None, strict_poseval: bool = False) -> _Video:
         p = self.protocol
-        pxy, pids = self._check(ep, pred)
+        pj, pids = self._check(ep, pred)
+        pxy = pj[..., :2]
         keep = self._frames(ep)
         frames = np.flatnonzero(keep)
         vis = _visible(ep.joints2d)
@@ -217,9 +229,20 @@ class TrackingTask(TaskBase):
                 sw = acc.accuracy * acc.weight if acc.weight > 0 else 0.0
                 actions[move] = (sw, acc.weight, acc.n_frames, acc.n_segments)
         fit, dtw = self._curves(ep, frames, gxy_all, pxy, pids, track_frames)
-        return _Video(err, res.num_objects, res.num_switches, clear_mot(track_frames, threshold=p.iou),
+        obj, sw, strict = res.num_objects, res.num_switches, False
+        if strict_poseval:
+            # PoseTrack's own numbers where the layout and the annotations allow: the counts bench score posetrack
+            # gives for the same files (poseval's 15 joints, its frames, ignore regions and presence rule)
+            pv = poseval_frames(ep, pj, pids)
+            if pv is not None:
+                c = sequence_tracking_counts(pv, p.pckh)
+                zero = np.zeros(len(POSEVAL_JOINTS), np.int64)
+                err = zero if c is None else c["misses"] + c["switches"] + c["false_positives"]
+                obj, sw = (zero, zero) if c is None else (c["objects"], c["switches"])
+                strict = True
+        return _Video(err, obj, sw, clear_mot(track_frames, threshold=p.iou),
                       identity_scores(track_frames, threshold=p.iou), hota(track_frames), pose_hota(pose_frames),
-                      actions, fit, dtw)
+                      actions, fit, dtw, strict)
 
     def _curves(self, ep, frames, gxy, pxy, pids, track_frames) -> tuple[tuple, tuple]:
         """Pose-curve fit (timed and DTW-aligned) and relative DTW of each GT track vs its paired predicted one."""
@@ -277,7 +300,12 @@ class TrackingTask(TaskBase):
         by_id = {p.episode_id: p for p in predictions}
         if not episodes:
             raise MethodError("no tracking episodes to score")
-        return [self._video(ep, by_id.get(ep.id)) for ep in episodes]
+        p = self.protocol
+        # mota_joint is poseval's own where every video allows it (layout with poseval's joints, head boxes) and
+        # the protocol is poseval's; otherwise the layout's joints with pose_tracking_mota, for every video alike
+        strict = (p.skip_last_frame and p.empty_frame_placeholder
+                  and all(poseval_frames(ep, None) is not None for ep in episodes))
+        return [self._video(ep, by_id.get(ep.id), strict) for ep in episodes]
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
         vids = self._videos(episodes, predictions)
@@ -306,9 +334,11 @@ class TrackingTask(TaskBase):
 
         heads = "head boxes" if any(ep.head_boxes is not None for ep in episodes) else \
             f"substitute head size {self.protocol.head_factor} x median torso length (no head boxes)"
+        joints = ("poseval's 15 joints, its frames, ignore regions and presence rule: bench score posetrack's "
+                  "MOTA Total for the same files" if vids[0].poseval else "the layout's joints")
         if obj.sum() > 0:  # poseval skips each video's last frame: one-frame videos leave nothing to score
             add("mota_joint", mota_joint(np.arange(n)), bootstrap_units(ids, mota_joint, seed=seed, resamples=R), n,
-                f"poseval: per joint 100(1-(miss+IDSW+FP)/GT) over all videos, mean over joints; PCKh "
+                f"poseval: per joint 100(1-(miss+IDSW+FP)/GT) over all videos, mean over joints; {joints}; PCKh "
                 f"{self.protocol.pckh} with {heads}; last frame skipped={self.protocol.skip_last_frame}")
         cl = [v.clear for v in vids]
         ids = [v.ident for v in vids]
@@ -368,8 +398,8 @@ class TrackingTask(TaskBase):
         obj = np.sum([v.joint_obj for v in vids], axis=0).astype(float)
         with np.errstate(invalid="ignore", divide="ignore"):
             per_joint = 100 * (1 - err / np.where(obj > 0, obj, np.nan))
-        names = list(episodes[0].skeleton.joints) if len(per_joint) == episodes[0].skeleton.num_joints else \
-            [str(j) for j in range(len(per_joint))]
+        names = (list(POSEVAL_JOINTS) if vids[0].poseval else list(episodes[0].skeleton.joints)
+                 if len(per_joint) == episodes[0].skeleton.num_joints else [str(j) for j in range(len(per_joint))])
         cl, ident = combine_clear([v.clear for v in vids]), combine_identity([v.ident for v in vids])
         moves: dict[str, list[float]] = {}
         for v in vids:

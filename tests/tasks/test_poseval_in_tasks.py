@@ -1,8 +1,10 @@
-"""keypoints2d's ``poseval_ap`` on posetrack18: the same number ``bench score posetrack`` gives for the same files."""
+"""PoseTrack's own numbers inside the tasks: keypoints2d's ``poseval_ap`` and tracking's ``mota_joint`` on
+posetrack18 are the numbers ``bench score posetrack`` gives for the same annotation and result files."""
 
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,8 +15,10 @@ from bench.geometry.skeletons import COCO17
 from bench.metrics.posetrack_eval import JOINT_LABELS
 from bench.report.score import score_posetrack
 from bench.tasks.keypoints2d import Keypoints2DProtocol, Keypoints2DTask
+from bench.tasks.tracking import TrackingProtocol, TrackingTask
 from bench.core.types import Episode, Prediction
 from tests.conftest import SAMPLES
+from tests.report.test_score_posetrack import _three_frame_video
 
 VAL = SAMPLES / "posetrack18" / "annotations" / "val"
 TASK = Keypoints2DTask(Keypoints2DProtocol(perturbations=(), bootstrap_resamples=50, oks_bootstrap_resamples=50))
@@ -41,22 +45,24 @@ def _noisy_predictions(episodes: list[Episode], seed: int) -> list[Prediction]:
     return out
 
 
-def _write_predictions(episodes: list[Episode], predictions: list[Prediction], dst: Path) -> None:
-    """Each prediction as a PoseTrack18 result file beside its GT file: one annotation per predicted slot."""
+def _write_predictions(episodes: list[Episode], predictions: list[Prediction], dst: Path, gt_dir: Path = VAL) -> None:
+    """Each prediction as a PoseTrack18 result file beside its GT file: one annotation per predicted slot (track id:
+    the prediction's, else the slot index)."""
     dst.mkdir()
     by_id = {p.episode_id: p for p in predictions}
     for ep in episodes:
-        gt = json.loads((VAL / ep.meta["annotation_file"]).read_text())
+        gt = json.loads((gt_dir / ep.meta["annotation_file"]).read_text())
         pj = by_id[ep.id].joints2d
+        ids = by_id[ep.id].track_ids
         anns = []
         for t, iid in enumerate(ep.meta["image_ids"]):
             for p in range(pj.shape[1]):
                 kp = pj[t, p]
-                if not np.isfinite(kp[:, :2]).any():
+                if not np.isfinite(kp[:, :2]).any() or (ids is not None and ids[t, p] < 0):
                     continue
                 xyv = np.where(np.isfinite(kp[:, :2]), kp[:, :2], 0.0)
                 v = np.isfinite(kp[:, :2]).all(-1).astype(float)
-                anns.append({"image_id": int(iid), "track_id": p, "category_id": 1,
+                anns.append({"image_id": int(iid), "track_id": int(p if ids is None else ids[t, p]), "category_id": 1,
                              "keypoints": np.column_stack([xyv, v]).reshape(-1).tolist(),
                              "scores": np.where(np.isfinite(kp[:, 2]), kp[:, 2], 0.0).tolist()})
         (dst / ep.meta["annotation_file"]).write_text(json.dumps({**gt, "annotations": anns}))
@@ -101,3 +107,41 @@ def test_a_person_without_a_head_box_leaves_poseval_ap_out():
     eps[0] = Episode(**{**{f: getattr(eps[0], f) for f in eps[0].__dataclass_fields__}, "head_boxes": hb})
     preds = _noisy_predictions(eps, 0)
     assert "poseval_ap" not in {v.name for v in TASK.score(eps, preds, 0)}
+
+
+def _video_root(tmp_path: Path) -> Path:
+    """The PoseTrack18 sample with its 11-person video as 3 labelled frames (the frame repeated, shifted)."""
+    root = tmp_path / "posetrack"
+    shutil.copytree(SAMPLES / "posetrack18" / "images", root / "images")
+    shutil.copytree(VAL, root / "annotations" / "val")
+    name = "012834_mpii_test.json"
+    _three_frame_video(VAL / name, root / "annotations" / "val" / name)
+    return root
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_tracking_mota_joint_equals_bench_score_posetrack_on_the_same_files(seed, tmp_path):
+    root = _video_root(tmp_path)
+    eps = [ep for ep in datasets.get("posetrack18")(root).episodes() if ep.labelled.any()]
+    assert max(ep.num_frames for ep in eps) == 3
+    preds = []
+    rng = np.random.default_rng(seed)
+    for p in _noisy_predictions(eps, seed):
+        ep = next(e for e in eps if e.id == p.episode_id)
+        ids = np.where(np.isfinite(p.joints2d[..., 0]).any(-1), np.arange(p.joints2d.shape[1]), -1)
+        ids[ep.track_ids < 0] = -1
+        if ep.num_frames == 3:                   # two identity swaps in the last scored frames
+            a, b = rng.choice(np.flatnonzero(ids[1] >= 0), 2, replace=False)
+            ids[1:, [a, b]] = ids[1:, [b, a]]
+        preds.append(Prediction(p.episode_id, joints2d=p.joints2d, scores=p.scores, track_ids=ids))
+    _write_predictions(eps, preds, tmp_path / "pred", root / "annotations" / "val")
+    files = score_posetrack(root / "annotations" / "val", tmp_path / "pred")
+    task = TrackingTask(TrackingProtocol(bootstrap_resamples=50))
+    m = {v.name: v for v in task.score(eps, preds, seed)}
+    assert files["tracked_frames"] == 2 and 0.0 < files["switches"]
+    assert m["mota_joint"].value == pytest.approx(files["MOTA[Total]"], abs=1e-9)
+    assert "poseval's 15 joints" in m["mota_joint"].protocol
+    per_joint = task.extras(eps, preds)["mota_per_joint"]
+    for name, label in zip(per_joint, JOINT_LABELS):
+        a, b = per_joint[name], files[f"MOTA[{label}]"]
+        assert (a is None and np.isnan(b)) or a == pytest.approx(b, abs=1e-9), label
