@@ -228,6 +228,24 @@ def test_the_leaderboard_states_each_cells_run_time_from_its_record(filled, tmp_
     assert f"{len(recs)} cells, {total / 60:,.1f} minutes in all" in section
 
 
+def test_a_rescored_cell_states_the_run_time_of_the_run_that_predicted(filled, tmp_path):
+    """Rescoring takes seconds; the table keeps the time of the run whose predictions the record scores."""
+    import dataclasses
+
+    from bench.run.store import Store
+
+    path, rec = filled.records()[0]
+    run = dict(rec.provenance)
+    rescored = dataclasses.replace(rec, provenance={**run, "wall_time_s": 991.0, "rescored_from_protocol": "old",
+                                                    "inference_provenance": {**run, "wall_time_s": 992.0,
+                                                    "inference_provenance": run}})
+    filled.write_record(path.stem, rescored)
+    build(Store(filled.root), tmp_path)
+    section = (tmp_path / "README.md").read_text().split("## Time per cell")[1]
+    assert f"| {path.stem} | {run['wall_time_s']:,.1f} |" in section
+    assert "991.0" not in section and "992.0" not in section
+
+
 def test_bench_compare_prints_the_paired_difference_its_ci_and_p(filled, tmp_path, capsys):
     import numpy as np
 

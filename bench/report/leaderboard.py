@@ -280,6 +280,8 @@ def cell_times(store: Store) -> str:
     rows, total = [], 0.0
     for path, rec in store.records():
         p = rec.provenance
+        while isinstance(p.get("inference_provenance"), dict):   # a rescored record: the run that predicted
+            p = p["inference_provenance"]
         wall = p.get("wall_time_s")
         if not isinstance(wall, (int, float)):
             continue
@@ -292,7 +294,8 @@ def cell_times(store: Store) -> str:
         return ""
     return ("## Time per cell\n\nWall time of each cell as its record states it (`provenance.wall_time_s`: data "
             "loading, fitting or loading the cached checkpoint, prediction, scoring and latency timing), on the "
-            "machine it names, with the threads it had and the number of cells the grid ran at once. "
+            "machine it names, with the threads it had and the number of cells the grid ran at once; for a "
+            "rescored record, the run that made its predictions (`provenance.inference_provenance`). "
             f"{len(rows)} cells, {total / 60:,.1f} minutes in all.\n\n"
             "| record | wall time (s) | machine | threads | cells at once |\n|---|---|---|---|---|\n"
             + "\n".join(rows) + "\n")
