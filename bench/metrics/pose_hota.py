@@ -16,8 +16,11 @@ joint, then averaged:
   counts; **sequences combine** as the kit combines them: counts summed, AssA / AssRe / AssPr and LocA weighted by
   TP, and DetA, DetRe, DetPr and HOTA recomputed from the summed counts, in every column including the total.
 
-One deliberate difference from the kit: a frame with predictions and no ground-truth person adds that frame's
-predicted joints as false positives (the kit adds the whole sequence's count there, once per such frame).
+Two deliberate differences from the kit, mirror images of one quirk: a frame with predictions and no ground-truth
+person adds that frame's predicted joints as false positives, and a frame with ground truth and no prediction adds
+that frame's GT joints as misses; the kit adds the whole sequence's count in both cases, once per such frame
+(``eval_sequence``: ``+= num_tracker_joints`` / ``+= num_gt_joints``). Everything else equals the kit to 1e-12
+on seeded sequences (``tests/metrics/test_pose_hota_kit.py``, a transcription of the kit's code path).
 Reported numbers are means over the 19 thresholds 0.05..0.95, in [0, 1].
 """
 
