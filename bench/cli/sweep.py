@@ -1,10 +1,12 @@
-"""`bench sweep-sensors`: fusion filters over re-simulated sensor noise."""
+"""`bench sweep-sensors` (fusion filters over re-simulated sensor noise) and `bench deadline` (streaming scores
+of stored cells against the per-step compute time)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from bench.cli.common import new_console, numbers, rel_path, seed_list
+from bench.tasks.streaming import DEFAULT_LATENCIES_MS
 
 
 def _cmd_sweep_sensors(args) -> int:
@@ -33,6 +35,56 @@ def _cmd_sweep_sensors(args) -> int:
     return 0
 
 
+def _cmd_deadline(args) -> int:
+    import time
+
+    from rich.markup import escape
+
+    from bench.core.errors import ConfigError
+    from bench.core.progress import progress_bar
+    from bench.report.deadline import deadline_curve, print_report, write_outputs
+    from bench.run.store import Store
+    from bench.tasks.streaming import LatencyModel
+
+    from bench.cli.common import record_store
+
+    model = LatencyModel.parse(args.model)
+    lats = numbers(args.latencies, "--latencies")
+    store = Store(record_store(args.records, args.store))
+    if args.records:
+        paths = [Path(p) for p in args.records]
+        for path in paths:
+            if store.get(path.stem) is None:
+                raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
+    else:   # every stored cell of a per-frame task on video; still-image sets are left out with a note
+        paths = [p for p, r in store.records() if r.key.task == "keypoints2d"]
+    console = new_console()
+    t0 = time.perf_counter()
+    curves, skipped = [], []
+    with progress_bar(console=console) as bar:
+        job = bar.add_task("deadline curves", total=len(paths)) if bar is not None else None
+        for path in paths:
+            try:
+                curves.append(deadline_curve(path, store, lats, model=model, data_root=args.data_root))
+            except ConfigError as exc:
+                if args.records:
+                    raise
+                skipped.append((store.get(path.stem).key.dataset, str(exc)))
+            if bar is not None:
+                bar.advance(job)
+    if not curves:
+        raise ConfigError("no record to draw a deadline curve of (per-frame tasks on video: keypoints2d on dance, "
+                          "dance-sim, posetrack18)")
+    print_report(curves, console)
+    for ds in sorted({d for d, _ in skipped}):
+        why = sorted({w for d, w in skipped if d == ds})
+        n = sum(d == ds for d, _ in skipped)
+        console.print(f"left out {n} record(s) on {ds}: {escape(why[0])}", soft_wrap=True)
+    written = write_outputs(curves, Path(args.out), time.perf_counter() - t0)
+    console.print("wrote " + ", ".join(rel_path(p) for p in written))
+    return 0
+
+
 def add_parsers(sub) -> None:
     sw = sub.add_parser("sweep-sensors", help="fusion: re-simulate the delayed stream over noise levels and "
                                              "find where each filter stops beating hold-last")
@@ -52,3 +104,18 @@ def add_parsers(sub) -> None:
     sw.add_argument("--out", default="leaderboards/analysis",
                     help="folder for fusion_sensors.{csv,json,png} (default: %(default)s, the committed analysis)")
     sw.set_defaults(fn=_cmd_sweep_sensors)
+    dl = sub.add_parser("deadline", help="streaming evaluation: each stored cell's score when its outputs arrive "
+                                         "after a per-step compute time, from its stored predictions")
+    dl.add_argument("records", nargs="*", help="record files (default: every keypoints2d record on video in the "
+                                              "store)")
+    dl.add_argument("--store", default=None, help="the store (default: leaderboards/results)")
+    dl.add_argument("--data-root", default=None)
+    dl.add_argument("--latencies", default=",".join(f"{x:g}" for x in DEFAULT_LATENCIES_MS),
+                    help="the curve's per-step compute times, ms, comma-separated (default: %(default)s)")
+    dl.add_argument("--model", default="measured",
+                    help="the marked point's latency model: measured (the cell's median step time), fixed:MS or "
+                         "scaled:K (default: %(default)s)")
+    dl.add_argument("--out", default="leaderboards/analysis",
+                    help="folder for deadline.{json,csv} and the plots (default: %(default)s, the committed "
+                         "analysis)")
+    dl.set_defaults(fn=_cmd_deadline)

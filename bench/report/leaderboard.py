@@ -339,6 +339,12 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
         for fig in task_impl(task).figures:
             if out_dir is not None and (out_dir / fig.path).is_file():
                 parts.append(f"{fig.caption}\n\n![{fig.alt}]({fig.path})\n")
+        if out_dir is not None:
+            from bench.report.deadline import markdown as deadline_markdown
+
+            streaming = deadline_markdown(task, out_dir / "analysis")
+            if streaming:
+                parts.append(streaming)
     if not tabs:
         parts.append("The store is empty: run `bench suite default`, then `bench leaderboard`.\n")
     if times:

@@ -11,6 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar, Mapping, Sequence
 
+import numpy as np
+
+from bench.core.errors import ConfigError
 from bench.core.types import Episode, MetricValue, Prediction, Skeleton, Task
 
 __all__ = ["TaskBase", "ReportFigure", "ComplexitySection", "RESAMPLE_SEED"]
@@ -61,6 +64,20 @@ class TaskBase:
     def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
         """Task-specific tables stored in the record (confusion matrix, curves, ...); none by default."""
         return {}
+
+    def values(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, float]:
+        """The metric values alone (no CIs): what a deadline curve plots at each latency. By default the
+        values of :meth:`score`; tasks with a cheaper path (no bootstrap) override it."""
+        return {m.name: m.value for m in self.score(episodes, predictions, RESAMPLE_SEED)}
+
+    def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
+        """``prediction`` as a streaming method would have it (:mod:`bench.tasks.streaming`): at each frame ``i``
+        the stored output of frame ``used[i]`` (none where -1). Only tasks whose methods predict frame by frame
+        can answer from stored predictions; the others need their methods re-run on the frames they would have
+        seen, which is not implemented yet."""
+        raise ConfigError(f"streaming evaluation of the {self.spec.name} task needs its methods re-run on the "
+                          "frames they would have seen (stateful methods); only per-frame tasks (keypoints2d) "
+                          "are scored from stored predictions so far")
 
     def adapt_layout(self, episodes: Sequence[Episode], target: Skeleton) -> list[Episode]:
         """``episodes`` in the joint layout ``target`` (pre-training on another dataset); kept as they are by

@@ -676,6 +676,48 @@ class Keypoints2DTask(TaskBase):
                                        per_unit=per_unit))
         return out
 
+    def values(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, float]:
+        """The clean metrics' values without resampling (COCO numbers, PCKh, keypoint ratios, poseval AP)."""
+        ev = self._evaluate(episodes, predictions, 0, resample=False)
+        r = ev.conditions["none"]
+        out: dict[str, float] = {}
+        if r.oks is not None:
+            out.update({f"oks_{f.lower()}": float(v) for f, v in zip(_OKS_FIELDS, r.oks) if v > -1})
+        if ev.poseval is not None and np.isfinite(ev.poseval["ap"][-1]):
+            out["poseval_ap"] = float(ev.poseval["ap"][-1])
+        out.update({k: float(v) for k, v in r.ratio.items() if np.isfinite(v)})
+        return out
+
+    def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
+        """Top-down keypoints are per frame: at frame ``i`` each person (by track id, else by slot) gets what was
+        predicted for that person at frame ``used[i]``, nothing where the person was not there or ``used[i]`` is
+        -1 (:mod:`bench.tasks.streaming`)."""
+        lab = episode.labelled
+        if lab is not None and not np.asarray(lab, dtype=bool).all():
+            raise ConfigError(f"episode {episode.id!r} of {episode.dataset} labels only some frames: top-down methods "
+                              "get person boxes there only, so the frames between have no outputs to stream")
+        pj, ps = _prediction_arrays(episode, prediction)
+        t_n, p_n = pj.shape[:2]
+        used = np.asarray(used, dtype=np.int64)
+        if used.shape != (t_n,) or (used >= t_n).any():
+            raise ConfigError(f"episode {episode.id!r}: expected one source frame per frame ({t_n}), got {used.shape}")
+        tracks = (np.asarray(episode.track_ids) if episode.track_ids is not None
+                  else np.broadcast_to(np.arange(p_n), (t_n, p_n)))
+        out = np.full_like(pj, np.nan)
+        sc = None if ps is None else np.full_like(ps, np.nan)
+        for i in range(t_n):
+            j = used[i]
+            if j < 0:
+                continue
+            for p in range(p_n):
+                k = tracks[i, p]
+                q = np.flatnonzero(tracks[j] == k) if k >= 0 else np.zeros(0, np.int64)
+                if len(q):
+                    out[i, p] = pj[j, q[0]]
+                    if sc is not None:
+                        sc[i, p] = ps[j, q[0]]
+        return replace(prediction, joints2d=out, scores=sc)
+
     def extras(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, object]:
         """Per condition: the ten COCO numbers (-1 undefined), per-joint PCKh, the ratio metrics; the same clean
         numbers per tempo where the episodes have several; the protocol."""
