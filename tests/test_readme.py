@@ -199,8 +199,8 @@ _NOT_RUN = {
     "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
 }
-_REWRITES_COMMITTED = {"sweep-sensors"}      # run as written it rewrites leaderboards/analysis: run into a scratch --out
-_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "export", "data synth")
+_REWRITES_COMMITTED = {"sweep-sensors", "deadline"}   # run as written it rewrites leaderboards/analysis: run into a scratch --out
+_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "export", "data synth")
 
 
 def _readme_commands() -> list[tuple[str, str]]:

@@ -77,6 +77,9 @@ def streaming_values(record: RunRecord, store: Store, latencies_ms: Sequence[flo
     if stills:
         raise ConfigError(f"{k.dataset} is a set of still images (episode {stills[0]!r} has no frame rate): a "
                           "deadline curve needs video")
+    if all(ep.num_frames < 2 for ep in episodes):
+        raise ConfigError(f"every {k.dataset} video of this cell has a single frame (the labelled one): nothing "
+                          "arrives before it, so no output is ever ready in time")
     values, stale = [], []
     for lat in latencies_ms:
         used = {ep.id: schedule(ep.num_frames, ep.fps, lat) for ep in episodes}
@@ -173,7 +176,7 @@ def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
 
 def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: float) -> list[Path]:
     """``deadline.json`` (provenance and every curve), ``deadline.csv`` (one row per record and latency) and
-    ``deadline__<task>__<dataset>__<split>.png``, each written atomically."""
+    ``deadline__<task>__<dataset>__<split>.png``, each written atomically; older plots of other sets removed."""
     import csv
     import io
     import json
@@ -217,6 +220,9 @@ def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: f
         png = _plot(cc, out_dir / f"deadline__{task}__{ds}__{split}.png")
         if png is not None:
             paths.append(png)
+    for old in out_dir.glob("deadline__*.png"):     # plots of sets no longer drawn
+        if old not in paths:
+            old.unlink()
     return paths
 
 
