@@ -164,7 +164,15 @@ def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
     floors = {(c.floor, c.floor_value) for c in curves if c.floor_value is not None}
     for name, v in sorted(floors):
         ax.axhline(v, color="grey", ls="--", lw=1, label=f"floor: {name} (streamed)")
-    ax.set_xscale("symlog", linthresh=33.3)
+    lats = curves[0].latencies_ms
+    ax.set_xscale("symlog", linthresh=max(min((x for x in lats if x > 0), default=33.0), 1.0), linscale=0.5)
+    ax.set_xlim(-0.5, max(lats) * 1.05 if max(lats) > 0 else 1.0)
+    ticks: list[float] = []
+    for x in lats:                                   # grid values about a factor of 2 apart
+        if len(ticks) < 2 or x >= 1.9 * ticks[-1]:
+            ticks.append(x)
+    ax.set_xticks(ticks, [f"{x:g}" for x in ticks])
+    ax.minorticks_off()
     ax.set_xlabel(f"per-step compute time (ms; star: latency model {curves[0].model})")
     ax.set_ylabel(f"streaming {primary}")
     c0 = curves[0]
