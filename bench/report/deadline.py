@@ -55,6 +55,10 @@ class DeadlineCurve:
     below_floor_ms: float | None = None   # first grid latency where the primary is below the floor's
 
 
+def _ms(v: float) -> str:
+    return f"{v:.3g}" if v < 10 else f"{v:.1f}"
+
+
 def _label(rec: RunRecord) -> str:
     k = rec.key
     out = k.method + (f"+{k.preset}" if k.preset else "")
@@ -251,7 +255,7 @@ def print_report(curves: Sequence[DeadlineCurve], console) -> None:
             t.add_column(col, justify="left" if col == "method" else "right")
         for c in sorted(cc, key=lambda c: (c.method, c.seed)):
             at = c.at_model.get(c.primary)
-            t.add_row(c.method, str(c.seed), "-" if c.model_ms is None else f"{c.model_ms:.1f}",
+            t.add_row(c.method, str(c.seed), "-" if c.model_ms is None else _ms(c.model_ms),
                       "-" if at is None else f"{at:.4f}", *(f"{v:.4f}" for v in c.values.get(c.primary, ())),
                       "-" if c.below_floor_ms is None else f"{c.below_floor_ms:g} ms")
         console.print(t)
@@ -292,12 +296,13 @@ def markdown(task: str, analysis_dir: Path) -> str:
         def num(v):
             return "–" if v is None else f"{v:.4f}"
 
-        rows = [(c["method"], str(c["seed"]), "–" if c["model_ms"] is None else f"{c['model_ms']:.1f}",
+        rows = [(c["method"], str(c["seed"]), "–" if c["model_ms"] is None else _ms(c["model_ms"]),
                  num(c["at_model"].get(primary)), *(num(v) for v in c["values"].get(primary, [])),
                  "–" if c["below_floor_ms"] is None else f"{c['below_floor_ms']:g} ms")
                 for c in sorted(cc, key=lambda c: (c["method"], c["seed"]))]
         floor = next((c for c in cc if c.get("floor_value") is not None), None)
-        note = (f"Floor: {floor['floor']} streamed at its own step time, {primary} {floor['floor_value']:.4f}."
+        note = (f"Floor: {floor['floor']} streamed at its own step time, {primary} {floor['floor_value']:.4f}; "
+                "\"below the floor from\" compares point estimates on the same frames (no paired test)."
                 if floor else "No floor record in the store for this set.")
         png = f"analysis/deadline__{task}__{ds}__{split}.png"
         parts.append(f"{task} on {ds}, split {split}: streaming `{primary}` against the per-step compute time.\n\n"
