@@ -30,14 +30,15 @@ from bench.report.ranking import compare_rows, row_stats
 from bench.run.store import Store, read_record
 from bench.core.types import RunRecord
 
-__all__ = ["Difference", "CellCheck", "compare_records", "compare_paths", "check_paths", "tolerance"]
+__all__ = ["Difference", "CellCheck", "compare_records", "compare_paths", "check_paths", "tolerance", "metric_tolerance",
+           "IDENTITY_FIELDS", "EXACT_RTOL", "TRAINED_RTOL", "TRAINED_ATOL"]
 
 EXACT_RTOL = 1e-9
 TRAINED_RTOL = 0.02
 TRAINED_ATOL = 1e-6
 # key entries that say what a run is; provenance and timings may differ between two runs of one cell
-_IDENTITY = ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash", "seed",
-             "protocol_hash", "inputs_hash", "limit", "preset", "pretrain")
+IDENTITY_FIELDS = ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash",
+                   "seed", "protocol_hash", "inputs_hash", "limit", "preset", "pretrain")
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,10 +122,12 @@ def _exact_numerics(method: str) -> bool:
 def tolerance(record: RunRecord, metric: str) -> float:
     """How far ``metric`` of a reproduction of ``record`` may be from the record's value (module docstring)."""
     m = next(x for x in record.metrics if x.name == metric)
-    return _tolerance(m, _exact_numerics(record.key.method))
+    return metric_tolerance(m, _exact_numerics(record.key.method))
 
 
-def _tolerance(m, exact: bool) -> float:
+def metric_tolerance(m, exact: bool) -> float:
+    """The reproduction tolerance of one metric value ``m``: relative 1e-9 for exact numerics, else the larger of
+    half its 95% CI, 2% of the value and 1e-6 (module docstring)."""
     if exact:
         return EXACT_RTOL * max(1.0, abs(m.value))
     half_ci = 0.0 if m.ci_low is None or m.ci_high is None else (m.ci_high - m.ci_low) / 2
@@ -143,7 +146,7 @@ class CellCheck:
 
 
 def _check(cell: str, a: RunRecord, b: RunRecord) -> CellCheck:
-    changed = [k for k in _IDENTITY if getattr(a.key, k) != getattr(b.key, k)]
+    changed = [k for k in IDENTITY_FIELDS if getattr(a.key, k) != getattr(b.key, k)]
     if changed:
         return CellCheck(cell, "other key", "; ".join(f"{k} {getattr(a.key, k)} -> {getattr(b.key, k)}"
                                                       for k in changed))
@@ -154,7 +157,7 @@ def _check(cell: str, a: RunRecord, b: RunRecord) -> CellCheck:
     worst, beyond = 0.0, []
     exact = _exact_numerics(a.key.method)
     for m in a.metrics:
-        delta, tol = abs(bm[m.name].value - m.value), _tolerance(m, exact)
+        delta, tol = abs(bm[m.name].value - m.value), metric_tolerance(m, exact)
         if not delta <= tol:      # NaN on either side fails
             beyond.append(f"{m.name} {m.value:.6g} -> {bm[m.name].value:.6g} (tolerance {tol:.2g})")
         worst = max(worst, delta / tol if tol else (0.0 if delta == 0 else float("inf")))

@@ -49,7 +49,7 @@ from bench.core.errors import ConfigError, RegistryError, StoreError
 from bench.core.files import atomic_write_bytes
 from bench.core.paths import LEADERBOARDS
 from bench.core.types import MetricValue, RunRecord
-from bench.report.compare import _IDENTITY, EXACT_RTOL, TRAINED_ATOL, TRAINED_RTOL, _tolerance
+from bench.report.compare import EXACT_RTOL, IDENTITY_FIELDS, TRAINED_ATOL, TRAINED_RTOL, metric_tolerance
 from bench.run.store import Store, cell_stem
 
 if TYPE_CHECKING:
@@ -249,7 +249,7 @@ def _traits(method: str) -> tuple[bool, bool]:
 
 def _reproduction(m: MetricValue, exact: bool) -> tuple[float, str]:
     """The cross-machine reproduction tolerance of ``m`` (bench.report.compare) and which of its terms it is."""
-    tol = _tolerance(m, exact)
+    tol = metric_tolerance(m, exact)
     if exact:
         return tol, f"float64 numerics: {EXACT_RTOL:g} x max(1, |value|)"
     half_ci = 0.0 if m.ci_low is None or m.ci_high is None else (m.ci_high - m.ci_low) / 2
@@ -276,7 +276,7 @@ def _entry(m: MetricValue, seeded: bool, exact: bool, runs: Mapping[int, RunReco
             continue
     if seeded and len(values) > 1:
         sd, spread = statistics.stdev(values.values()), max(values.values()) - min(values.values())
-        floor = max(TRAINED_ATOL, _tolerance(m, exact=True))
+        floor = max(TRAINED_ATOL, metric_tolerance(m, exact=True))
         terms = {f"{SD_FACTOR:g} x sd": SD_FACTOR * sd, "range": spread, "floor": floor}
         rule = max(terms, key=terms.__getitem__)
         derived = (f"{rule} over seeds {','.join(map(str, values))} (sd {sd:.2g}, range {spread:.2g}, "
@@ -304,7 +304,7 @@ def update_baseline(store: Store, baseline_path: Path = DEFAULT_BASELINE) -> int
     for name, stem in stems.items():
         rec = groups[name][0]
         same = {s: r for s, r in groups[name].items()
-                if all(getattr(r.key, k) == getattr(rec.key, k) for k in _IDENTITY if k != "seed")}
+                if all(getattr(r.key, k) == getattr(rec.key, k) for k in IDENTITY_FIELDS if k != "seed")}
         other = sorted(set(groups[name]) - set(same))
         left_out = f"; seed(s) {','.join(map(str, other))} left out: another key than seed 0's" if other else ""
         seeded, exact = _traits(rec.key.method)
