@@ -76,7 +76,26 @@ def test_readme_tolerance_table_matches_the_methods_numerics():
     assert re.search(r"1e-9 x max\(1", text)
 
 
-_ANNOTATED = re.compile(r"(\d+(?:\.\d+)?)<!--([rpt]) ([^>]*?)-->")
+_ANNOTATED = re.compile(r"(\d+(?:\.\d+)?)<!--([rpta]) ([^>]*?)-->")
+
+
+def _analysis_value(name: str, path: str) -> float:
+    """``leaderboards/analysis/NAME.json`` at ``path``: dotted keys, list items picked by ``[field=value,...]``
+    (every pick must match exactly one item), and an optional ``*SCALE`` (e.g. metres to centimetres)."""
+    import json
+
+    path, _, scale = path.partition("*")
+    node: object = json.loads((REPO / "leaderboards" / "analysis" / f"{name}.json").read_text())
+    for part in re.findall(r"[^.\[\]]+|\[[^\]]*\]", path):
+        if part.startswith("["):
+            want = dict(kv.split("=", 1) for kv in part[1:-1].split(","))
+            hits = [x for x in node if all(str(x.get(k)) == v for k, v in want.items())]
+            assert len(hits) == 1, f"{name}.json {path}: {part} picks {len(hits)} items"
+            node = hits[0]
+        else:
+            node = node[int(part)] if isinstance(node, list) else node[part]
+    assert isinstance(node, (int, float)), f"{name}.json {path}: {node!r} is not a number"
+    return float(node) * (float(scale) if scale else 1.0)
 
 
 def _checked_blocks(text: str) -> list[str]:
@@ -88,7 +107,9 @@ def test_readme_numbers_match_their_records():
     beside it: ``<!--r STEM METRIC[:value|ci_low|ci_high|n]-->`` (a run record of the committed store, compared
     at the digits shown), ``<!--t TABLE ROW METRIC[:value|sd_over_seeds|ci_low|ci_high|n|rank]-->`` (a row of a
     generated leaderboard table, ``leaderboards/TABLE.csv``: the mean over its seeds; ROW is the method, then
-    ``+PRESET`` and ``<PRETRAIN`` where it has them) or ``<!--p WHERE-->`` (a paper's own number)."""
+    ``+PRESET`` and ``<PRETRAIN`` where it has them), ``<!--a NAME PATH-->`` (an analysis output,
+    ``leaderboards/analysis/NAME.json``, see :func:`_analysis_value`) or ``<!--p WHERE-->`` (a paper's own
+    number)."""
     from bench.report.claims import CLAIMS
     from bench.run.store import Store
 
@@ -115,6 +136,13 @@ def test_readme_numbers_match_their_records():
                     digits = len(shown.split(".")[1]) if "." in shown else 0
                     assert f"{float(value):.{digits}f}" == shown, \
                         f"README says {shown}, {table} {row} {metric} {field} is {value}"
+                checked += 1
+                continue
+            if kind == "a":       # an analysis output (bench sweep-sensors, bench deadline) as the code wrote it
+                name, path = ref.split()
+                value = _analysis_value(name, path)
+                digits = len(shown.split(".")[1]) if "." in shown else 0
+                assert f"{value:.{digits}f}" == shown, f"README says {shown}, analysis/{name}.json {path} is {value}"
                 checked += 1
                 continue
             stem, metric = ref.split()
