@@ -48,7 +48,7 @@ def test_ray_executor_gives_the_same_records(tmp_path, monkeypatch):
     cells = expand(["hold-last", "ekf"], ["aistpp"], seeds=[0])
     seq, distributed = Store(tmp_path / "seq"), Store(tmp_path / "ray")
     run_grid(cells, store=seq, workers=1)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)   # never another cluster
     try:
         outcomes = run_grid(cells, store=distributed, executor="ray")
     finally:

@@ -223,6 +223,7 @@ _NOT_RUN = {
     "run mc-hrnet-am ": "trains for minutes",
     "data verify": "regenerates every simulated set (tests/sim/test_revisions.py does)",
     "suite smoke": "minutes; CI runs it (.ci/run)",
+    "grid --suite smoke --executor ray": "needs a Ray cluster at HEAD; tests/test_ray_cluster.py starts one",
     "compare leaderboards/results /tmp/new": "needs the smoke suite's store; CI runs it",
     "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",

@@ -16,7 +16,7 @@ import os
 import re
 import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
@@ -49,7 +49,6 @@ def expand(methods: Iterable[str], datasets: Iterable[str], *, seeds: Iterable[i
 def over_seeds(cells: Iterable[Cell], seeds: Sequence[int]) -> list[Cell]:
     """Each cell at every seed in ``seeds`` where its method is ``seeded`` (its output depends on the seed), else
     once at seed 0 (every seed gives its predictions), in a stable order: cell by cell, seed by seed."""
-    from dataclasses import replace
 
     from bench.methods.registry import methods
 
@@ -109,13 +108,14 @@ def _record_failure(store: Store, outcome: CellOutcome) -> None:
 
 def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, executor: str = "local",
              workers: int | None = None, address: str | None = None, force: bool = False, keep_going: bool = False,
-             data_root: str | Path | None = None,
+             data_root: str | Path | None = None, progress: bool = False,
              on_outcome: Callable[[CellOutcome], None] | None = None) -> list[CellOutcome]:
     """Run ``cells``; returns one outcome per cell in the order given.
 
     ``executor="local"`` uses a process pool of ``workers`` (default: the CPU count; 1 runs in-process);
-    ``executor="ray"`` submits one Ray task per cell to the cluster at ``address`` (None: a private local Ray
-    cluster started for this grid, never one another Ray user left running).
+    ``executor="ray"`` submits one Ray task per cell the store lacks to the cluster at ``address`` (None: a
+    private local Ray cluster started for this grid, never one another Ray user left running); workers run in
+    scratch folders and return their results, which the driver stores as they arrive (:mod:`bench.run.remote`).
     Without ``keep_going`` the first failure raises after the cells already running have finished.
     """
     store = store if isinstance(store, Store) else Store(store)
@@ -135,8 +135,7 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
             on_outcome(outcome)
 
     if executor == "ray":
-        for i, outcome in enumerate(_run_ray(cells, root, force, dr, workers, address)):
-            done(i, outcome)
+        _run_ray(cells, store, force, dr, workers, address, done, progress)
     elif (workers or os.cpu_count() or 1) == 1 or len(cells) <= 1:
         for i, cell in enumerate(cells):
             done(i, _run_one(cell, root, force, dr))
@@ -155,12 +154,33 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
     return [outcomes[i] for i in sorted(outcomes)]
 
 
-def _run_ray(cells: Sequence[Cell], root: str, force: bool, data_root: str | None, workers: int | None,
-             address: str | None) -> list[CellOutcome]:
+def _sources(cell: Cell, data_root: str | None):
+    """Plan ``cell`` on the driver: its stem and key (for the skip check) and where its data can come from."""
+    from bench.datasets.registry import datasets
+    from bench.run.remote import DataSource
+    from bench.run.runner import planned
+
+    stem, key, root, synthetic = planned(cell, data_root)
+    data = DataSource(cell.dataset, str(root), key.dataset_revision, synthetic)
+    pre = None
+    if key.pretrain is not None:
+        entry = key.pretrain
+        pre = DataSource(entry.dataset, str(datasets.get(entry.dataset)().root), entry.dataset_revision,
+                         bool(entry.synthetic))
+    return stem, key, data, pre
+
+
+def _run_ray(cells: Sequence[Cell], store: Store, force: bool, data_root: str | None, workers: int | None,
+             address: str | None, done: Callable[[int, CellOutcome], None], progress: bool) -> None:
+    """The module doc of :mod:`bench.run.remote`: plan on the driver, submit what the store lacks, store each
+    result as it arrives."""
     try:
         import ray
     except ImportError:
         raise ConfigError("the ray executor needs Ray: pip install 'hri-bench[ray]'") from None
+    from bench.core.progress import progress_bar
+    from bench.run.remote import pack_folder, run_remote, store_remote_result
+
     started_here = not ray.is_initialized()
     if started_here:
         if address:
@@ -169,9 +189,46 @@ def _run_ray(cells: Sequence[Cell], root: str, force: bool, data_root: str | Non
             ray.init(address="local", num_cpus=workers or os.cpu_count(), include_dashboard=False,
                      log_to_driver=False)
     try:
-        task = ray.remote(num_cpus=1)(_run_one)
-        refs = [task.remote(cell, root, force, data_root) for cell in cells]
-        return list(ray.get(refs))
+        # a lost worker node costs its cell one retry (Ray resubmits a task whose worker died), not the grid
+        task = ray.remote(num_cpus=1, max_retries=1, retry_exceptions=False)(run_remote)
+        shipped: dict[str, object] = {}
+        pending: dict[object, tuple[int, Cell, str]] = {}
+        for i, cell in enumerate(cells):
+            try:
+                stem, key, data, pre = _sources(cell, data_root)
+            except BenchError as exc:
+                done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}"))
+                continue
+            if not force and store.matches(stem, key):        # stored already: never submitted
+                done(i, CellOutcome(cell, "skipped", str(store.record_path(stem).relative_to(store.root))))
+                continue
+            for src in (data, pre):
+                if src is not None and not src.synthetic and src.name not in shipped:
+                    shipped[src.name] = ray.put(pack_folder(Path(src.driver_root)))
+            data = replace(data, shipped=shipped.get(data.name))
+            pre = None if pre is None else replace(pre, shipped=shipped.get(pre.name))
+            pending[task.remote(cell, data, pre)] = (i, cell, stem)
+        with progress_bar(progress) as bar:
+            job = bar.add_task(f"{len(pending)} cells on Ray", total=len(pending)) if bar is not None else None
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                i, cell, stem = pending.pop(ready[0])
+                try:
+                    res = ray.get(ready[0])
+                except Exception as exc:          # the task died twice (node lost, worker crashed): this cell fails
+                    done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}".splitlines()[0]))
+                else:
+                    if res.status != "ran":
+                        done(i, CellOutcome(cell, "failed", None, res.error))
+                    else:
+                        try:
+                            path = store_remote_result(store, res, stem)
+                        except BenchError as exc:
+                            done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}"))
+                        else:
+                            done(i, CellOutcome(cell, "ran", str(path.relative_to(store.root))))
+                if bar is not None:
+                    bar.advance(job)
     finally:
         if started_here:
             ray.shutdown()

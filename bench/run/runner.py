@@ -25,7 +25,7 @@ from bench.tasks import get_task, task_impl
 from bench.tasks.base import RESAMPLE_SEED
 from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
 
-__all__ = ["Cell", "CellResult", "LatencyProtocol", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,6 +209,14 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed, preset=preset, limit=limit,
                      pretrain=pretrain)
     return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps)
+
+
+def planned(cell: Cell, data_root: str | Path | None = None) -> tuple[str, CellKey, Path, bool]:
+    """What ``cell`` would be, without running any method code: its record stem and key, the folder its dataset
+    is read from and whether that set is simulated (the Ray driver plans every cell before submitting)."""
+    plan = _plan(cell.method, cell.dataset, cell.task, cell.split, cell.seed, cell.limit, data_root, cell.preset,
+                 cell.pretrain)
+    return plan.stem, plan.key, Path(plan.dataset.root), bool(plan.dataset.synthetic)
 
 
 def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,

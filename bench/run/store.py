@@ -301,6 +301,13 @@ class Store:
         self._write(path, data)
         return {"path": str(path.relative_to(self.root)), "sha256": sha}
 
+    def write_predictions_bytes(self, stem: str, data: bytes) -> dict[str, str]:
+        """:meth:`write_predictions` for predictions already serialised (a remote worker's npz bytes)."""
+        sha = bytes_hash(data, n=None)
+        path = self.predictions_path(stem, sha)
+        self._write(path, data)
+        return {"path": str(path.relative_to(self.root)), "sha256": sha}
+
     def write_record(self, stem: str, record: RunRecord) -> Path:
         """Replace the record of ``stem`` atomically, then remove the predictions files it no longer points at."""
         path = self.record_path(stem)
