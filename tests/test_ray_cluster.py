@@ -89,7 +89,8 @@ def cluster(tmp_path_factory):
             if time.time() > deadline or head.poll() is not None or worker.poll() is not None:
                 pytest.skip(f"the two-node Ray cluster did not start: {probe.stderr[-300:]}")
             time.sleep(2)
-        yield {"address": f"127.0.0.1:{port}", "driver": driver, "env": env, "base": base}
+        yield {"address": f"127.0.0.1:{port}", "driver": driver, "env": env, "base": base, "root": root,
+               "hide": hide.split(" && ")[0]}
     finally:
         for proc in (worker, head):
             if proc is not None:
@@ -197,3 +198,46 @@ def test_a_driver_killed_mid_grid_keeps_what_reached_it(cluster):
     leftovers = [p.name for p in root.rglob("*") if p.is_file() and not p.name.endswith((".json", ".npz", ".lock"))]
     assert not leftovers, leftovers
     assert json.loads((records / f"{stems[0]}.json").read_text())["provenance"]["data_on_worker"]
+
+
+def test_a_worker_node_lost_mid_cell_costs_that_cell_one_retry(cluster):
+    """A second worker node (1 CPU) joins; of three cells started at once on the three CPUs one runs there, and
+    that node is killed (SIGKILL to its raylet and workers) while the cell is generating its data. Every cell
+    still lands, the lost one retried on the surviving node: no record names the lost node."""
+    from bench.run.store import Store
+
+    b_env = {**cluster["base"], "HOME": str(cluster["root"] / "b_home"), "BENCH_CACHE": str(cluster["root"] / "b_cache")}
+    start_b = f"{cluster['hide']} && exec {RAY_BIN} start --address {cluster['address']} --num-cpus 1 " \
+              "--node-ip-address 127.0.0.1 --block"
+    node_b = subprocess.Popen(["unshare", "--mount", "--propagation", "private", "sh", "-c", start_b], env=b_env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        ids = _drive(cluster, f"""
+            import json, time, ray
+            ray.init(address={cluster['address']!r}, log_to_driver=False)
+            deadline = time.time() + 90
+            while sum(n["Alive"] for n in ray.nodes()) < 3 and time.time() < deadline:
+                time.sleep(1)
+            print(json.dumps([n["NodeID"][:12] for n in ray.nodes() if n["Alive"] and n["Resources"].get("CPU") == 1]))
+        """)
+        assert len(ids) == 1, "the second worker node did not join"
+        root = cluster["driver"] / "lost"
+        cells = [("ekf", "aistpp-sim"), ("ekf-ca", "aistpp-sim"), ("hold-last", "aistpp-sim")]
+        code = _GRID.format(cells=cells, store=str(root), address=cluster["address"])
+        driver = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code)], cwd=REPO, text=True,
+                                  env={**cluster["base"], **cluster["env"]}, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE)
+        # wait until a cell is under way there (it generates the simulated set in that node's own cache), then
+        # kill the node mid-cell
+        deadline = time.time() + 120
+        while not any((cluster["root"] / "b_cache").rglob("*aistpp-sim*")):
+            assert driver.poll() is None and time.time() < deadline, "no cell started on the second node"
+            time.sleep(0.1)
+        os.killpg(node_b.pid, signal.SIGKILL)
+        out, err = driver.communicate(timeout=300)
+        assert driver.returncode == 0, err[-3000:]
+        assert [s for s, _ in json.loads(out.strip().splitlines()[-1])] == ["ran"] * 3
+        nodes = [r.provenance["worker_node"] for _, r in Store(root).records()]
+        assert len(nodes) == 3 and not any(ids[0] in n for n in nodes), nodes
+    finally:
+        _stop(node_b)

@@ -139,7 +139,12 @@ def run_remote(cell: Any, data: DataSource, pretrain: DataSource | None = None) 
     from bench.run.runner import run_cell
     from bench.run.store import Store, read_record, record_to_json
 
-    node = platform.node()
+    try:                                   # the Ray node this attempt runs on (a retry may run elsewhere)
+        import ray
+
+        node = f"{platform.node()} {ray.get_runtime_context().get_node_id()[:12]}"
+    except Exception:                      # called outside Ray (tests): the host alone
+        node = platform.node()
     scratch = Path(tempfile.mkdtemp(prefix="hri-bench-cell-"))
     try:
         root, how = _locate(data, scratch)
