@@ -56,7 +56,7 @@ from bench.datasets.coco import check_names, parse_images
 from bench.datasets.frames import ImageFrames, VideoFrames, iter_frames, probe_video, write_image
 from bench.core.errors import ConfigError, DatasetError
 from bench.io.coco_json import read_json
-from bench.io.posetrack_json import json_int, json_numbers
+from bench.io.posetrack_json import ignore_regions, json_int, json_numbers
 from bench.geometry.skeletons import POSETRACK17
 from bench.core.types import Episode
 
@@ -89,22 +89,6 @@ def stack_persons(frames: Sequence[Sequence[Mapping[str, Any]]], num_joints: int
             if rec.get("bbox_head") is not None:
                 heads[t, p] = rec["bbox_head"]
     return {"joints2d": joints, "track_ids": tracks, "ann_ids": ann_ids, "boxes": boxes, "head_boxes": heads}
-
-
-def _regions(im: Mapping[str, Any], what: str, path: Path) -> tuple[np.ndarray, ...]:
-    xs, ys = im.get("ignore_regions_x"), im.get("ignore_regions_y")
-    if xs is None and ys is None:
-        return ()
-    if not (isinstance(xs, list) and isinstance(ys, list) and len(xs) == len(ys)):
-        raise DatasetError(f"{what}: ignore_regions_x and ignore_regions_y expected lists of the same number of "
-                           "polygons", path=path)
-    out = []
-    for k, (x, y) in enumerate(zip(xs, ys)):
-        if not isinstance(x, list) or not isinstance(y, list) or len(x) != len(y):
-            raise DatasetError(f"{what}: ignore region {k} expected equal-length lists of x and y", path=path)
-        out.append(np.stack([json_numbers(x, len(x), f"{what}: ignore_regions_x[{k}]", path),
-                             json_numbers(y, len(y), f"{what}: ignore_regions_y[{k}]", path)], axis=1))  # (K, 2)
-    return tuple(out)
 
 
 class PoseTrack18(Dataset):
@@ -229,7 +213,8 @@ class PoseTrack18(Dataset):
                       "frame_ids": np.array(fids, dtype=np.int64),
                       "image_ids": np.array([im["id"] for im in ims], dtype=np.int64),
                       "file_names": tuple(im["file_name"] for im in ims), "vid_id": vid, "nframes": nframes,
-                      "ignore_regions": tuple(_regions(im, f"image {im['id']}", path) for im in ims),
+                      "ignore_regions": tuple(ignore_regions(im, f"image {im['id']}", path, poseval=False)
+                                              for im in ims),
                       "fps_assumed": True, "annotation_file": path.name},
             ))
         return episodes

@@ -31,7 +31,7 @@ from bench.core.errors import DatasetError
 from bench.core.safe_io import read_json
 from bench.metrics.posetrack_eval import JOINTS, MIN_SCORE, PTFrame, head_size
 
-__all__ = ["read_posetrack_dirs", "read_sequence", "json_numbers", "json_int"]
+__all__ = ["read_posetrack_dirs", "read_sequence", "ignore_regions", "json_numbers", "json_int"]
 
 MAX_TRACK_ID = 10000
 
@@ -86,21 +86,28 @@ def _joint_table(data: dict, path: Path) -> np.ndarray:
     return np.array([JOINTS.index(n) if n in JOINTS else -1 for n in names])
 
 
-def _regions(im: dict, what: str, path: Path) -> tuple[np.ndarray, ...]:
+def ignore_regions(im: Any, what: str, path: Path, *, poseval: bool) -> tuple[np.ndarray, ...]:
+    """An image's ignore polygons ``ignore_regions_x`` / ``ignore_regions_y``, each ``(K, 2)`` pixels.
+
+    ``poseval``: as poseval reads them (``Image.from_new`` takes them only when both keys are there; a polygon of
+    1 or 2 points is refused, as poseval's shapely refuses it). Otherwise (the dataset adapter) one key without
+    the other is an error and a polygon of any size is kept.
+    """
     xs, ys = im.get("ignore_regions_x"), im.get("ignore_regions_y")
-    if xs is None or ys is None:          # Image.from_new reads them only when both keys are there
+    if (xs is None and ys is None) or (poseval and (xs is None or ys is None)):
         return ()
     if not (isinstance(xs, list) and isinstance(ys, list) and len(xs) == len(ys)):
         raise DatasetError(f"{what}: ignore_regions_x and ignore_regions_y: expected lists of the same number of "
                            "polygons", path=path)
     out = []
     for k, (x, y) in enumerate(zip(xs, ys)):
-        px = json_numbers(x, None, f"{what}: ignore_regions_x[{k}]", path)
-        py = json_numbers(y, len(px), f"{what}: ignore_regions_y[{k}]", path)
-        if 0 < len(px) < 3:
-            raise DatasetError(f"{what}: ignore region {k} has {len(px)} points; a polygon needs 3 (poseval's "
+        if not isinstance(x, list) or not isinstance(y, list) or len(x) != len(y):
+            raise DatasetError(f"{what}: ignore region {k} expected equal-length lists of x and y", path=path)
+        if poseval and 0 < len(x) < 3:
+            raise DatasetError(f"{what}: ignore region {k} has {len(x)} points; a polygon needs 3 (poseval's "
                                "shapely refuses it)", path=path)
-        out.append(np.stack([px, py], axis=1))
+        out.append(np.stack([json_numbers(x, len(x), f"{what}: ignore_regions_x[{k}]", path),
+                             json_numbers(y, len(y), f"{what}: ignore_regions_y[{k}]", path)], axis=1))  # (K, 2)
     return tuple(out)
 
 
@@ -132,7 +139,7 @@ def read_sequence(path: Path, *, gt: bool) -> tuple[list[int], list[dict[str, np
         index[iid] = i
         ids.append(iid)
         frames.append({"xy": [], "head": [], "ids": [], "scores": [],
-                       "ignore": _regions(im, f"images[{i}] (id {iid})", path) if gt else ()})
+                       "ignore": ignore_regions(im, f"images[{i}] (id {iid})", path, poseval=True) if gt else ()})
     anns = data.get("annotations", [])
     if not isinstance(anns, list):
         raise DatasetError(f"'annotations': expected a list, found {_short(anns)}", path=path)

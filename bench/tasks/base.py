@@ -16,12 +16,21 @@ import numpy as np
 from bench.core.errors import ConfigError
 from bench.core.types import Episode, MetricValue, Prediction, Skeleton, Task
 
-__all__ = ["TaskBase", "ReportFigure", "ComplexitySection", "RESAMPLE_SEED"]
+__all__ = ["TaskBase", "ReportFigure", "ComplexitySection", "RESAMPLE_SEED", "scored_frames"]
 
 # The seed of every bootstrap a task's score draws, whatever the cell's training seed: records over the same units
 # then share their resamples, so their CIs are comparable and their difference has a paired bootstrap
 # (bench.report.ranking). A cell's own seed still seeds its training and any simulated inputs.
 RESAMPLE_SEED = 0
+
+
+def scored_frames(ep: Episode) -> np.ndarray:
+    """The indices of the frames ``Episode.labelled`` marks, every frame where it is missing (or mis-shaped)."""
+    t_n = ep.num_frames
+    lab = ep.labelled
+    if lab is not None and np.asarray(lab).shape == (t_n,):
+        return np.flatnonzero(np.asarray(lab, dtype=bool))
+    return np.arange(t_n)
 
 
 @dataclass(frozen=True, slots=True)

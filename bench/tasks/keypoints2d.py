@@ -89,7 +89,7 @@ from bench.metrics.pck import (
     pckh,
 )
 from bench.tasks import TASKS
-from bench.tasks.base import ComplexitySection, TaskBase
+from bench.tasks.base import ComplexitySection, TaskBase, scored_frames
 from bench.tasks.poseval_frames import poseval_frames
 from bench.tasks.perturbations import PERTURBATIONS, MotionBlur, Occlusion, PerturbedFrames
 from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
@@ -220,14 +220,6 @@ def _tempo_groups(clean: Sequence[Episode]) -> dict[str, np.ndarray]:
     return {g: np.flatnonzero([t == g for t in tempos]) for g in names}
 
 
-def _scored_frames(ep: Episode) -> np.ndarray:
-    t_n = ep.num_frames
-    lab = ep.labelled
-    if lab is not None and np.asarray(lab).shape == (t_n,):
-        return np.flatnonzero(np.asarray(lab, dtype=bool))
-    return np.arange(t_n)
-
-
 def _gt_unit(ep: Episode) -> _Unit:
     if ep.joints2d is None:
         raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no joints2d; keypoints2d needs 2D targets")
@@ -244,7 +236,7 @@ def _gt_unit(ep: Episode) -> _Unit:
     names = ep.skeleton.joints
     seg = ("head_top" in names and "upper_neck" in names)
     ht, un = (names.index("head_top"), names.index("upper_neck")) if seg else (-1, -1)
-    frames = _scored_frames(ep)
+    frames = scored_frames(ep)
     g: dict[str, list] = {k_: [] for k_ in ("img", "kp", "box", "area", "crowd", "numkp")}
     s: dict[str, list] = {k_: [] for k_ in ("slot", "tgt", "vis", "norm", "head")}
     sources: set[str] = set()
@@ -359,7 +351,7 @@ def _with_predictions(unit: _Unit, ep: Episode, pred: Prediction | None) -> _Uni
     k = np.asarray(ep.joints2d).shape[2]
     pj, ps = _prediction_arrays(ep, pred)
     img, kps, scores = [], [], []
-    for i, _, _, xy, score in _detections(pj, ps, _scored_frames(ep)):
+    for i, _, _, xy, score in _detections(pj, ps, scored_frames(ep)):
         img.append(i)
         kps.append(xy)
         scores.append(score)
@@ -417,7 +409,7 @@ class Keypoints2DTask(TaskBase):
                 raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no joints2d; keypoints2d needs 2D "
                                   "keypoint targets")
             out.append(ep)
-            if not self.protocol.perturbations or not len(_scored_frames(ep)):
+            if not self.protocol.perturbations or not len(scored_frames(ep)):
                 continue
             if ep.frames is None:
                 raise ConfigError(f"episode {ep.id!r} of {ep.dataset!r} has no frames to perturb; pass "
@@ -434,7 +426,7 @@ class Keypoints2DTask(TaskBase):
         """(source ids, their clean episodes, {condition: [unit per source id]}) of the episodes with scored
         frames."""
         by_id = {p.episode_id: p for p in predictions}
-        clean = [ep for ep in episodes if "perturbation" not in ep.condition and len(_scored_frames(ep))]
+        clean = [ep for ep in episodes if "perturbation" not in ep.condition and len(scored_frames(ep))]
         if not clean:
             raise MethodError("no keypoints2d episodes with scored (labelled) frames to score")
         layouts = {ep.skeleton.name for ep in clean}

@@ -17,8 +17,9 @@ import numpy as np
 
 from bench.core.types import Episode, Skeleton
 from bench.metrics.posetrack_eval import JOINTS, MIN_SCORE, PTFrame, head_size
+from bench.tasks.base import scored_frames
 
-__all__ = ["poseval_table", "poseval_frames"]
+__all__ = ["poseval_table", "poseval_supported", "poseval_frames"]
 
 
 def poseval_table(skeleton: Skeleton) -> np.ndarray | None:
@@ -33,18 +34,37 @@ def _present(k: np.ndarray) -> np.ndarray:
     return np.isfinite(k[..., :2]).all(-1) & ~((k[..., 0] == 0) & (k[..., 1] == 0) & (k[..., 2] == 0))
 
 
+def _gt(ep: Episode, table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The GT joints in poseval's order ``(T, P, 15, 3)`` and the track id of each slot ``(T, P)`` (-1: empty)."""
+    j = np.asarray(ep.joints2d, dtype=np.float64)[:, :, table]
+    tracks = (np.asarray(ep.track_ids) if ep.track_ids is not None
+              else np.where((_present(j) & (j[..., 2] > 0)).any(-1), 0, -1))
+    return j, tracks
+
+
+def poseval_supported(ep: Episode) -> bool:
+    """Whether ``ep`` reads as poseval reads its files: a layout with poseval's joints and a head box for every
+    annotated person of a scored frame."""
+    table = poseval_table(ep.skeleton)
+    if table is None or ep.joints2d is None:
+        return False
+    rows = scored_frames(ep)
+    annotated = _gt(ep, table)[1][rows] >= 0
+    if not annotated.any():
+        return True
+    return ep.head_boxes is not None and bool(np.isfinite(np.asarray(ep.head_boxes, float)[rows][annotated]).all())
+
+
 def poseval_frames(ep: Episode, pred_joints: np.ndarray | None, pred_ids: np.ndarray | None = None
                    ) -> list[PTFrame] | None:
     """``ep``'s scored frames with the prediction ``pred_joints (T, P', J, 3)`` (x, y, score in ``ep``'s layout;
     None: nothing predicted) and ``pred_ids (T, P')`` (None: the slot index is the id), or None where the layout
     lacks poseval's joints or a GT person has no head box."""
-    table = poseval_table(ep.skeleton)
-    if table is None or ep.joints2d is None:
+    if not poseval_supported(ep):
         return None
-    j = np.asarray(ep.joints2d, dtype=np.float64)[:, :, table]                  # (T, P, 15, 3)
+    table = poseval_table(ep.skeleton)
+    j, tracks = _gt(ep, table)                                                  # (T, P, 15, 3), (T, P)
     t_n, p_n, k = j.shape[:3]
-    tracks = (np.asarray(ep.track_ids) if ep.track_ids is not None
-              else np.where((_present(j) & (j[..., 2] > 0)).any(-1), 0, -1))
     heads = np.asarray(ep.head_boxes, dtype=np.float64) if ep.head_boxes is not None else None
     regions = ep.meta.get("ignore_regions") if hasattr(ep.meta, "get") else None
     pj = (np.full((t_n, 0, k, 3), np.nan) if pred_joints is None
@@ -53,14 +73,9 @@ def poseval_frames(ep: Episode, pred_joints: np.ndarray | None, pred_ids: np.nda
         pj = np.concatenate([pj, np.full(pj.shape[:-1] + (1,), np.nan)], axis=-1)
     pid = (np.broadcast_to(np.arange(pj.shape[1]), pj.shape[:2]) if pred_ids is None
            else np.asarray(pred_ids, dtype=np.int64))
-    lab = ep.labelled
-    scored = (np.flatnonzero(np.asarray(lab, dtype=bool)) if lab is not None and np.asarray(lab).shape == (t_n,)
-              else np.arange(t_n))
     out = []
-    for t in scored:
+    for t in scored_frames(ep):
         g = np.flatnonzero(tracks[t] >= 0)
-        if len(g) and (heads is None or not np.isfinite(heads[t, g]).all()):
-            return None
         gk, pk = j[t, g], pj[t]
         gxy = np.where(_present(gk)[..., None], gk[..., :2], np.nan)
         pp = np.flatnonzero(np.isfinite(pk[..., :2]).all(-1).any(-1) & (pid[t] >= 0))

@@ -57,7 +57,7 @@ from bench.metrics.posetrack_eval import JOINTS as POSEVAL_JOINTS
 from bench.metrics.posetrack_eval import sequence_tracking_counts
 from bench.tasks import TASKS
 from bench.tasks.base import TaskBase
-from bench.tasks.poseval_frames import poseval_frames
+from bench.tasks.poseval_frames import poseval_frames, poseval_supported
 from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
 __all__ = ["TRACKING_METRICS", "PAPER_MOVES", "TrackingProtocol", "TrackingTask", "keypoint_boxes",
@@ -304,7 +304,7 @@ class TrackingTask(TaskBase):
         # mota_joint is poseval's own where every video allows it (layout with poseval's joints, head boxes) and
         # the protocol is poseval's; otherwise the layout's joints with pose_tracking_mota, for every video alike
         strict = (p.skip_last_frame and p.empty_frame_placeholder
-                  and all(poseval_frames(ep, None) is not None for ep in episodes))
+                  and all(poseval_supported(ep) for ep in episodes))
         return [self._video(ep, by_id.get(ep.id), strict) for ep in episodes]
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
