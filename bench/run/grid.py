@@ -108,7 +108,7 @@ def _record_failure(store: Store, outcome: CellOutcome) -> None:
 
 def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, executor: str = "local",
              workers: int | None = None, address: str | None = None, force: bool = False, keep_going: bool = False,
-             data_root: str | Path | None = None, progress: bool = False,
+             data_root: str | Path | None = None,
              on_outcome: Callable[[CellOutcome], None] | None = None) -> list[CellOutcome]:
     """Run ``cells``; returns one outcome per cell in the order given.
 
@@ -135,7 +135,7 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
             on_outcome(outcome)
 
     if executor == "ray":
-        _run_ray(cells, store, force, dr, workers, address, done, progress)
+        _run_ray(cells, store, force, dr, workers, address, done)
     elif (workers or os.cpu_count() or 1) == 1 or len(cells) <= 1:
         for i, cell in enumerate(cells):
             done(i, _run_one(cell, root, force, dr))
@@ -171,14 +171,13 @@ def _sources(cell: Cell, data_root: str | None):
 
 
 def _run_ray(cells: Sequence[Cell], store: Store, force: bool, data_root: str | None, workers: int | None,
-             address: str | None, done: Callable[[int, CellOutcome], None], progress: bool) -> None:
+             address: str | None, done: Callable[[int, CellOutcome], None]) -> None:
     """The module doc of :mod:`bench.run.remote`: plan on the driver, submit what the store lacks, store each
     result as it arrives."""
     try:
         import ray
     except ImportError:
         raise ConfigError("the ray executor needs Ray: pip install 'hri-bench[ray]'") from None
-    from bench.core.progress import progress_bar
     from bench.run.remote import pack_folder, run_remote, store_remote_result
 
     started_here = not ray.is_initialized()
@@ -208,27 +207,23 @@ def _run_ray(cells: Sequence[Cell], store: Store, force: bool, data_root: str | 
             data = replace(data, shipped=shipped.get(data.name))
             pre = None if pre is None else replace(pre, shipped=shipped.get(pre.name))
             pending[task.remote(cell, data, pre)] = (i, cell, stem)
-        with progress_bar(progress) as bar:
-            job = bar.add_task(f"{len(pending)} cells on Ray", total=len(pending)) if bar is not None else None
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1)
-                i, cell, stem = pending.pop(ready[0])
-                try:
-                    res = ray.get(ready[0])
-                except Exception as exc:          # the task died twice (node lost, worker crashed): this cell fails
-                    done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}".splitlines()[0]))
-                else:
-                    if res.status != "ran":
-                        done(i, CellOutcome(cell, "failed", None, res.error))
-                    else:
-                        try:
-                            path = store_remote_result(store, res, stem)
-                        except BenchError as exc:
-                            done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}"))
-                        else:
-                            done(i, CellOutcome(cell, "ran", str(path.relative_to(store.root))))
-                if bar is not None:
-                    bar.advance(job)
+        while pending:                            # each result stored as it arrives (the caller's done())
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            i, cell, stem = pending.pop(ready[0])
+            try:
+                res = ray.get(ready[0])
+            except Exception as exc:              # the task died twice (node lost, worker crashed): this cell fails
+                done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}".splitlines()[0]))
+                continue
+            if res.status != "ran":
+                done(i, CellOutcome(cell, "failed", None, res.error))
+                continue
+            try:
+                path = store_remote_result(store, res, stem)
+            except BenchError as exc:
+                done(i, CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}"))
+            else:
+                done(i, CellOutcome(cell, "ran", str(path.relative_to(store.root))))
     finally:
         if started_here:
             ray.shutdown()
