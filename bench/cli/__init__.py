@@ -2,6 +2,7 @@
 
     bench ls datasets|methods|metrics|tasks
     bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--pretrain-on D[:S]] [--store DIR] [--force]
+    bench train METHOD DATASET [--split S] [--preset zoo] [--seed N] [--steps N] [--device cpu|cuda] [--out DIR]
     bench suite NAME [--store DIR] [--force]
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
                [--address ADDR] [--keep-going] [--store DIR] [--force]
@@ -27,14 +28,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from bench.cli import common, compare, data, export, ls, report, run, score, sweep
+from bench.cli import common, compare, data, export, ls, report, run, score, sweep, train
 from bench.core.errors import BenchError, did_you_mean
 from bench.run.plugins import load_plugins
 
 __all__ = ["main"]
 
 # the command groups, in the order `bench --help` lists their commands
-_GROUPS = (ls, run, compare, export, report, sweep, data, score)
+_GROUPS = (ls, run, train, compare, export, report, sweep, data, score)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -260,7 +260,7 @@ _KEY_TEXT = ("task", "dataset", "dataset_revision", "split", "method", "method_v
 class CellKey:
     """What identifies a cell's result: a record is reused only when its key equals the planned one.
 
-    Stored in the record as :meth:`as_dict` (``preset`` and ``pretrain`` only when set) and read back with
+    Stored in the record as :meth:`as_dict` (``preset``, ``pretrain`` and ``checkpoint`` only when set) and read back with
     :meth:`from_dict`, so nothing downstream parses a mapping back into arguments.
     """
 
@@ -277,6 +277,7 @@ class CellKey:
     limit: int | None = None                  # first K test episodes of each fold (--limit)
     preset: str | None = None                 # a named config preset (--preset)
     pretrain: PretrainKey | None = None       # --pretrain-on
+    checkpoint: str | None = None             # --preset zoo: sha256 of the zoo checkpoint the cell loads
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {f: getattr(self, f) for f in (*_KEY_TEXT, "seed", "limit")}
@@ -286,6 +287,8 @@ class CellKey:
             p = self.pretrain
             out["pretrain"] = {"dataset": p.dataset, "dataset_revision": p.dataset_revision, "split": p.split,
                                "synthetic": p.synthetic}
+        if self.checkpoint:
+            out["checkpoint"] = self.checkpoint
         return out
 
     @classmethod
@@ -295,7 +298,7 @@ class CellKey:
             if not ok:
                 raise ValueError(f"key.{field}: expected {expected}, found {raw.get(field)!r:.60}")
 
-        extra = sorted(set(raw) - {*_KEY_TEXT, "seed", "limit", "preset", "pretrain"})
+        extra = sorted(set(raw) - {*_KEY_TEXT, "seed", "limit", "preset", "pretrain", "checkpoint"})
         if extra:
             raise ValueError(f"key: unexpected field {extra[0]!r}")
         for f in _KEY_TEXT:
@@ -304,6 +307,7 @@ class CellKey:
             v = raw.get(f)
             need((f == "limit" and v is None) or (isinstance(v, int) and not isinstance(v, bool)), f, "an integer")
         need(raw.get("preset") is None or isinstance(raw["preset"], str), "preset", "a string")
+        need(raw.get("checkpoint") is None or isinstance(raw["checkpoint"], str), "checkpoint", "a string")
         pre = raw.get("pretrain")
         pretrain = None
         if pre is not None:
@@ -314,7 +318,8 @@ class CellKey:
             pretrain = PretrainKey(str(pre["dataset"]), str(pre["dataset_revision"]), str(pre["split"]),
                                    bool(pre["synthetic"]))
         return cls(**{f: raw[f] for f in _KEY_TEXT}, seed=int(raw["seed"]),  # type: ignore[arg-type]
-                   limit=raw.get("limit"), preset=raw.get("preset") or None, pretrain=pretrain)  # type: ignore[arg-type]
+                   limit=raw.get("limit"), preset=raw.get("preset") or None, pretrain=pretrain,  # type: ignore[arg-type]
+                   checkpoint=raw.get("checkpoint") or None)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,44 @@ from bench.core.errors import ConfigError
 from bench.core.hashing import stable_hash
 from bench.core.types import Episode, Prediction
 
-__all__ = ["Method", "config_from_dict", "config_hash"]
+__all__ = ["Method", "Training", "config_from_dict", "config_hash"]
+
+
+class Training:
+    """One model's training as a sequence of optimiser steps, so ``bench train`` can save it part way and resume
+    it after an interruption (:mod:`bench.run.train`); a method's ``fit`` runs the same object to the end, so a
+    trained zoo checkpoint is the model ``fit`` would have made with that config and seed.
+
+    - ``total_steps`` / ``done``: the steps of the whole run and the steps taken so far.
+    - ``step()`` takes one optimiser step and returns its loss; ``lr()`` the learning rate it used.
+    - ``state()`` is everything needed to continue (weights, optimiser, random generators, sampling order) as a
+      blob ``torch.load(weights_only=True)`` reads; ``restore(state)`` continues from it, so an interrupted and
+      resumed run takes the same steps as an uninterrupted one.
+    - ``finish()`` runs what follows the optimiser steps (a second, short stage where a method has one) and
+      installs the trained model in the method, ready for ``predict`` and ``checkpoint_bytes``.
+    - ``context()`` is the torch setting every step runs under (deterministic kernels, fixed thread count).
+    """
+
+    total_steps: int = 0
+    done: int = 0
+
+    def step(self) -> float:
+        raise NotImplementedError
+
+    def lr(self) -> float:
+        raise NotImplementedError
+
+    def state(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        raise NotImplementedError
+
+    def finish(self) -> None:
+        raise NotImplementedError
+
+    def context(self) -> Any:
+        raise NotImplementedError
 
 
 class Method:
@@ -83,6 +120,14 @@ class Method:
         """``(module, input_shape)`` of the paper's full config at the paper's input size, untrained, so a run
         record can store its params/FLOPs beside the paper's claims whatever config the run trained; or None."""
         return None
+
+    def training(self, train: Sequence[Episode], task: str, device: str = "cpu") -> Training:
+        """``fit``'s training as a resumable :class:`Training` (``bench train``); methods that learn by an
+        optimiser override it, the others cannot be trained into the model zoo."""
+        from bench.core.errors import MethodError
+
+        raise MethodError(f"method {self.name!r} has no step-by-step training for the model zoo (methods that "
+                          f"have one: see `bench ls baselines`)")
 
     def save(self, path: Path) -> None:
         """Stateless methods have nothing to save beyond their config."""

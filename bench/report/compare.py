@@ -38,7 +38,7 @@ TRAINED_RTOL = 0.02
 TRAINED_ATOL = 1e-6
 # key entries that say what a run is; provenance and timings may differ between two runs of one cell
 IDENTITY_FIELDS = ("task", "dataset", "dataset_revision", "split", "method", "method_version", "config_hash",
-                   "seed", "protocol_hash", "inputs_hash", "limit", "preset", "pretrain")
+                   "seed", "protocol_hash", "inputs_hash", "limit", "preset", "pretrain", "checkpoint")
 
 
 @dataclass(frozen=True, slots=True)

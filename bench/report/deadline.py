@@ -148,11 +148,11 @@ def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float
 
 
 def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
-    from bench.report.plots import _pyplot, _save, legend_outside, series_styles
+    from bench.report.plots import pyplot, save_png, legend_outside, series_styles
 
     if not curves:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.4, 3.4))
     labels = sorted({f"{c.method} (seed {c.seed})" for c in curves})
     styles = series_styles(labels)
@@ -183,7 +183,7 @@ def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
     ax.set_title(f"{c0.task} on {c0.dataset} ({c0.split}): score at the deadline")
     ax.grid(alpha=0.3, which="both")
     legend_outside(ax)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: float) -> list[Path]:

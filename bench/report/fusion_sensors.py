@@ -177,7 +177,7 @@ def write_outputs(result: SweepResult, out_dir: Path, wall_time_s: float) -> lis
 
 def plot(result: SweepResult, path: Path) -> Path | None:
     """MPJPE against the phone's white noise, one panel per delay, one line per (method, drift)."""
-    from bench.report.plots import _pyplot, _save, legend_outside, series_styles
+    from bench.report.plots import pyplot, save_png, legend_outside, series_styles
 
     means = result.means()
     delays = sorted({m.split("@")[1] for m in means["metric"] if m.startswith("mpjpe@")}, key=lambda t: int(t[:-2]))
@@ -186,7 +186,7 @@ def plot(result: SweepResult, path: Path) -> Path | None:
     from bench.sensors.streams import SmartphoneFullBody
 
     default = SmartphoneFullBody()
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(delays), figsize=(4.6 * len(delays), 3.4), squeeze=False)
     styles = ["-", "--", ":", "-."]                 # line style: drift; colour and marker: method
     colours = series_styles(result.methods)
@@ -207,7 +207,7 @@ def plot(result: SweepResult, path: Path) -> Path | None:
         ax.grid(alpha=0.3)
     legend_outside(axes[0][-1])          # one legend for every panel, beside the last, over no data
     fig.suptitle(f"seed means over {len(result.seeds)} seeds; drift is AR(1), tau {result.drift_tau:g} s", fontsize=8)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def print_report(result: SweepResult, console) -> None:

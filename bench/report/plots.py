@@ -14,12 +14,12 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["PLOTTERS", "draw_all", "series_styles", "legend_outside"]
+__all__ = ["PLOTTERS", "draw_all", "pyplot", "save_png", "series_styles", "legend_outside"]
 
 _DELAY = re.compile(r"^mpjpe@(\d+)ms$")
 
 
-def _pyplot():
+def pyplot():
     os.environ.setdefault("MPLCONFIGDIR", str(Path(os.environ.get("TMPDIR", "/tmp")) / "hri-bench-mpl"))
     import matplotlib
 
@@ -51,7 +51,7 @@ def legend_outside(ax, **kwargs):
                      **kwargs)
 
 
-def _save(fig, path: Path) -> Path:
+def save_png(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, format="png", metadata={"Software": None}, bbox_inches="tight")
     import matplotlib.pyplot as plt
@@ -65,7 +65,7 @@ def mpjpe_vs_delay(rows, title: str, path: Path) -> Path | None:
     sub = rows[rows["metric"].str.match(_DELAY)]
     if sub.empty:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
     groups = sorted(sub.groupby("method"), key=lambda kv: kv[0])
     styles = series_styles([m for m, _ in groups])
@@ -79,7 +79,7 @@ def mpjpe_vs_delay(rows, title: str, path: Path) -> Path | None:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     legend_outside(ax)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def primary_vs_latency(rows, title: str, path: Path, primary: str) -> Path | None:
@@ -87,7 +87,7 @@ def primary_vs_latency(rows, title: str, path: Path, primary: str) -> Path | Non
     sub = rows[(rows["metric"] == primary) & rows["latency_p50_ms"].notna()]
     if sub.empty:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
     points = sorted(sub.itertuples(), key=lambda r: r.method)
     styles = series_styles([r.method for r in points])
@@ -100,7 +100,7 @@ def primary_vs_latency(rows, title: str, path: Path, primary: str) -> Path | Non
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
     legend_outside(ax)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def confusion_matrix(extras: dict, title: str, path: Path) -> Path | None:
@@ -108,7 +108,7 @@ def confusion_matrix(extras: dict, title: str, path: Path) -> Path | None:
     labels, cm = extras.get("labels"), extras.get("confusion_matrix")
     if not labels or not cm:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     m = np.asarray(cm, dtype=float)
     norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1)
     n = len(labels)
@@ -120,7 +120,7 @@ def confusion_matrix(extras: dict, title: str, path: Path) -> Path | None:
     ax.set_ylabel("true class")
     ax.set_title(title)
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="fraction of the true class")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def rmse_vs_epsilon(runs: list[tuple[str, dict]], title: str, path: Path) -> Path | None:
@@ -128,7 +128,7 @@ def rmse_vs_epsilon(runs: list[tuple[str, dict]], title: str, path: Path) -> Pat
     runs = [(m, e) for m, e in runs if e.get("rmse_vs_epsilon")]
     if not runs:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.0, 3.2))
     styles = series_styles([m for m, _ in runs])
     for method, e in runs:
@@ -145,7 +145,7 @@ def rmse_vs_epsilon(runs: list[tuple[str, dict]], title: str, path: Path) -> Pat
         ax.grid(alpha=0.3)
     legend_outside(a2)                     # one legend for both panels, beside the second
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def accuracy_per_action(runs: list[tuple[str, dict]], title: str, path: Path) -> Path | None:
@@ -154,7 +154,7 @@ def accuracy_per_action(runs: list[tuple[str, dict]], title: str, path: Path) ->
     if not runs:
         return None
     actions = sorted({a for _, acc in runs for a in acc})
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(1.5 + 0.9 * len(actions), 3.2))
     width = 0.8 / len(runs)
     styles = series_styles([m for m, _ in runs])
@@ -169,7 +169,7 @@ def accuracy_per_action(runs: list[tuple[str, dict]], title: str, path: Path) ->
     ax.set_ylim(0, 1)
     ax.set_title(title)
     legend_outside(ax)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 PLOTTERS: dict[str, Callable] = {"mpjpe_vs_delay": mpjpe_vs_delay, "primary_vs_latency": primary_vs_latency,

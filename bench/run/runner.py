@@ -21,6 +21,7 @@ from bench.run.plugins import load_plugins
 from bench.core.progress import progress_bar
 from bench.datasets.registry import datasets
 from bench.run.store import SCHEMA_VERSION, Store, cell_stem
+from bench.run.zoo import ZOO_PRESET, ZooEntry
 from bench.tasks import get_task, task_impl
 from bench.tasks.base import RESAMPLE_SEED
 from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
@@ -128,6 +129,7 @@ class _Plan:
     folds: list
     config: object
     pretrain: list | None = None  # raw episodes of the pre-training dataset, or None
+    zoo: ZooEntry | None = None   # --preset zoo: the checkpoint the cell loads instead of training
 
 
 def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], PretrainKey]:
@@ -156,18 +158,18 @@ def _pretrain_plan(spec: str, test_dataset: str) -> tuple[list[Episode], Pretrai
     return episodes, PretrainKey(name, ds.revision, split or "all episodes", bool(ds.synthetic))
 
 
-def _config(method_cls: type[Method], preset: str | None):
-    """The method's default config, or a named preset such as ``full`` (the paper's sizes)."""
+def preset_config(method_cls: type[Method], preset: str | None):
+    """The method's default config (None), or a named preset such as ``full`` (the paper's sizes)."""
     if preset is None:
         return None
-    presets = _presets(method_cls)
-    if preset not in presets:
-        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r}{did_you_mean(preset, presets)} "
-                          f"(presets: {', '.join(presets) or 'none'})")
+    known = presets(method_cls)
+    if preset not in known:
+        raise ConfigError(f"method {method_cls.name!r} has no config preset {preset!r}{did_you_mean(preset, known)} "
+                          f"(presets: {', '.join(known) or 'none'})")
     return getattr(method_cls.Config, preset)()
 
 
-def _presets(method_cls: type[Method]) -> list[str]:
+def presets(method_cls: type[Method]) -> list[str]:
     """The config presets of a method: the public classmethods its Config class itself defines."""
     cfg = method_cls.Config
     return sorted(name for klass in getattr(cfg, "__mro__", (cfg,)) if klass is not object
@@ -178,7 +180,7 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
           data_root: str | Path | None, preset: str | None = None, pretrain: str | None = None) -> _Plan:
     load_plugins()                       # a plugin's method or dataset is looked up like a built-in
     method_cls = methods.get(method)
-    config = _config(method_cls, preset)
+    config = preset_config(method_cls, preset)
     dataset_cls = datasets.get(dataset)
     task_name = resolve_task(method_cls, task, dataset_cls)
     spec = get_task(task_name)
@@ -200,15 +202,36 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
             raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry.dataset} "
                               f"would be discarded by the training folds of split {split_name!r}; pick a split "
                               f"with no training side or a method that fine-tunes")
+    zoo_entry = _zoo_entry(method_cls, ds, split_name, folds, entry, seed) if preset == ZOO_PRESET else None
+    if zoo_entry is not None:
+        from bench.run.zoo import config_of
+
+        config = config_of(method_cls, zoo_entry)
     key = CellKey(task=task_name, dataset=dataset, dataset_revision=ds.revision, split=split_name,
                   method=method_cls.name, method_version=method_cls.version,
                   config_hash=config_hash(method_cls(config, seed=seed)), seed=seed,
                   protocol_hash=impl.protocol_hash(), inputs_hash=impl.inputs_hash(), limit=limit,
                   preset=preset or None,   # only presets change the key: default configs keep theirs
-                  pretrain=entry)
+                  pretrain=entry, checkpoint=zoo_entry.sha256 if zoo_entry is not None else None)
     stem = cell_stem(task_name, dataset, split_name, method_cls.name, seed, preset=preset, limit=limit,
                      pretrain=pretrain)
-    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps)
+    return _Plan(key, stem, task_name, impl, method_cls, ds, folds, config, pre_eps, zoo_entry)
+
+
+def _zoo_entry(method_cls: type[Method], ds, split: str, folds: list, pretrain: PretrainKey | None,
+               seed: int) -> ZooEntry:
+    """The zoo checkpoint a ``--preset zoo`` cell loads: trained on the ``--pretrain-on`` set, else on the
+    training side of the cell's own (single-fold) split."""
+    from bench.run.zoo import find
+
+    if pretrain is not None:
+        return find(method_cls, pretrain.dataset, pretrain.dataset_revision, pretrain.split, seed)
+    if len(folds) != 1 or not folds[0][0]:
+        raise ConfigError(f"--preset zoo: split {split!r} of {ds.name} has {len(folds)} fold(s)"
+                          f"{' and no training side' if len(folds) == 1 else ''}; a zoo checkpoint serves a "
+                          f"single-fold split it was trained on, or another dataset through --pretrain-on "
+                          f"DATASET:SPLIT")
+    return find(method_cls, ds.name, ds.revision, split, seed)
 
 
 def planned(cell: Cell, data_root: str | Path | None = None) -> tuple[str, CellKey, Path, bool]:
@@ -246,7 +269,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     impl, method_cls = plan.impl, plan.method_cls
     test_eps: list[Episode] = []
     preds: list[Prediction] = []
-    pre = _prepared_pretrain(plan, seed)
+    pre = None if plan.zoo is not None else _prepared_pretrain(plan, seed)
     n_folds = len(plan.folds)
     with progress_bar(progress) as bar:
         folds = bar.add_task(f"{method_cls.name}: {n_folds} fold(s)", total=n_folds) if bar is not None else None
@@ -258,10 +281,13 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
         for k, (train, test) in enumerate(plan.folds, start=1):
             # one model per fold: cross-validation never lets a model see its test subject
             model = method_cls(plan.config, seed=seed)
-            if pre is not None:
+            if plan.zoo is not None:                 # a published checkpoint: no training at all
+                stage(k, f"loading {plan.zoo.checkpoint.name}")
+                model.load(plan.zoo.checkpoint)
+            elif pre is not None:
                 stage(k, f"pre-training on {len(plan.pretrain)} episodes of {plan.key.pretrain.dataset}")
                 model.pretrain(pre, plan.task)
-            if train:
+            if train and plan.zoo is None:
                 stage(k, f"training on {len(train)} episodes")
                 model.fit(impl.prepare(train, seed), plan.task)
             stage(k, f"predicting {len(test)} episodes")
@@ -292,11 +318,23 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     pred_ref = store.write_predictions(plan.stem, preds)
     record = RunRecord(
         schema_version=SCHEMA_VERSION, key=plan.key, metrics=tuple(metrics), latency=lat, complexity=complexity,
-        provenance=collect(time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
+        provenance=_provenance(plan, time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
         synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds), extras=extras,
     )
     path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)
+
+
+def _provenance(plan: _Plan, wall_s: float) -> dict[str, object]:
+    """The machine and code that ran the cell, and for a zoo cell the checkpoint and its card."""
+    out = collect(wall_s)
+    if plan.zoo is not None:
+        from bench.core.paths import REPO_ROOT
+
+        path = plan.zoo.checkpoint
+        name = str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+        out["checkpoint"] = {"file": name, "sha256": plan.zoo.sha256, "card": dict(plan.zoo.card)}
+    return out
 
 
 def _prepared_pretrain(plan: _Plan, seed: int) -> list[Episode] | None:

@@ -19,14 +19,14 @@ import hashlib
 from collections import Counter
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from bench.core.cache import fit_path
 from bench.core.files import atomic_write_bytes
 from bench.methods.common import deterministic_torch, fit_cached, load_checkpoint, torch_bytes
-from bench.methods.base import Method, config_from_dict, config_hash
+from bench.methods.base import Method, Training, config_from_dict, config_hash
 from bench.methods.detr_cmac.cmac import CurveCMAC
 from bench.methods.pose_tracker import link_poses, stack_tracks
 from bench.core.errors import ConfigError, MethodError
@@ -85,6 +85,12 @@ class DETRCMACConfig:
                 raise ConfigError(f"DETRCMACConfig.{name} must be in [0, 1), got {getattr(self, name)!r}")
 
     @classmethod
+    def zoo(cls, **overrides: Any) -> "DETRCMACConfig":
+        """The model-zoo training run (``bench train detr-cmac dance-sim``): the small model trained far longer
+        than a cell may, on a 32-frame window of each training video (not 12), then the fusion longer too."""
+        return replace(cls(steps=4000, batch_size=8, frames_per_video=32, fusion_steps=400), **overrides)
+
+    @classmethod
     def full(cls, **overrides: Any) -> "DETRCMACConfig":
         return replace(cls(image_size=(640, 480), channels=256, stacks=4, depth=4, d_model=256, heads=8, ffn=1024,
                            enc_layers=1, dec_layers=6, queries=300, points=4, steps=50000, batch_size=16, lr=1e-4,
@@ -93,6 +99,84 @@ class DETRCMACConfig:
 
 def _torch_ctx():
     return deterministic_torch(1)
+
+
+class _DETRTraining(Training):
+    """The DETR's set-loss steps on frames sampled from the training videos (see :meth:`DETRCMAC.training`)."""
+
+    def __init__(self, method: "DETRCMAC", train: Sequence[Episode], device: str):
+        import torch
+
+        self.m, self.device, c = method, device, method.config
+        method.num_joints = train[0].skeleton.num_joints
+        method.moves = sorted({str(m) for ep in train for m in ep.meta.get("frame_moves", ()) if m})
+        self.windows = method._windows(train)
+        self.imgs, self.tgts, self.sizes = [], [], []
+        for ep, idx in self.windows:
+            x, size = method._images(ep, idx)          # one decode per video
+            self.imgs.append(x)
+            self.sizes.append(size)
+            self.tgts += [method._targets(ep, int(t), size) for t in idx]
+        self.flat = torch.from_numpy(np.concatenate(self.imgs))
+        self.hm_size = (c.image_size[1] // 4, c.image_size[0] // 4)
+        self.total_steps, self.done, self.losses = c.steps, 0, []
+        with self.context():
+            torch.manual_seed(method.seed)
+            self.gen = torch.Generator().manual_seed(method.seed)
+            self.detr, self.fusion = method._build()
+            self.detr.to(device)
+            self.opt = torch.optim.AdamW(self.detr.parameters(), lr=c.lr, weight_decay=1e-4)
+            self.detr.train()
+
+    def context(self) -> Any:
+        return _torch_ctx()
+
+    def lr(self) -> float:
+        return float(self.opt.param_groups[0]["lr"])
+
+    def step(self) -> float:
+        import torch
+
+        from bench.methods.detr_cmac.losses import LossWeights, heatmap_loss, heatmap_targets, set_loss
+
+        w = LossWeights()
+        idx = torch.randint(0, len(self.flat), (self.m.config.batch_size,), generator=self.gen)
+        batch = [self.tgts[int(i)] for i in idx]
+        hm = heatmap_targets([t["kpts"] for t in batch], [t["vis"] for t in batch], self.hm_size)
+        if self.device != "cpu":
+            batch = [{k: (v.to(self.device) if isinstance(v, torch.Tensor) else v) for k, v in t.items()}
+                     for t in batch]
+        out = self.detr(self.flat[idx].to(self.device))
+        loss = set_loss(out, batch, w) + w.heatmap * heatmap_loss(out["heatmaps"], hm.to(self.device))
+        self.opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.detr.parameters(), 1.0)
+        self.opt.step()
+        self.losses.append(float(loss.detach()))
+        self.done += 1
+        return self.losses[-1]
+
+    def state(self) -> dict[str, Any]:
+        import torch
+
+        return {"done": self.done, "losses": list(self.losses), "detr": self.detr.state_dict(),
+                "opt": self.opt.state_dict(), "gen": self.gen.get_state(), "torch_rng": torch.get_rng_state()}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        import torch
+
+        self.detr.load_state_dict(state["detr"])
+        self.opt.load_state_dict(state["opt"])
+        self.gen.set_state(state["gen"])
+        torch.set_rng_state(state["torch_rng"])
+        self.done, self.losses = int(state["done"]), [float(v) for v in state["losses"]]
+
+    def finish(self) -> None:
+        m = self.m
+        with self.context():
+            self.detr.cpu().eval()
+            m.losses, m._detr, m._fusion = list(self.losses), self.detr, self.fusion
+            m._train_fusion(self.windows, self.imgs, self.sizes, self.tgts, self.gen)
 
 
 def _fingerprint(episodes: Sequence[Episode]) -> str:
@@ -176,7 +260,7 @@ class DETRCMAC(Method):
                                 blocks=c.fusion_blocks, kernel=c.fusion_kernel)
         return detr, fusion
 
-    def fit(self, train: Sequence[Episode], task: str) -> None:
+    def _check_train(self, train: Sequence[Episode], task: str) -> None:
         if task not in self.tasks:
             raise ConfigError(f"{self.name} supports task 'tracking', got {task!r}")
         if not train:
@@ -185,47 +269,24 @@ class DETRCMAC(Method):
         bad = [ep.id for ep in train if ep.joints2d is None or ep.track_ids is None or ep.frames is None]
         if bad:
             raise MethodError(f"{self.name}: training videos without frames, joints2d or track_ids: {bad[:3]}")
+
+    def fit(self, train: Sequence[Episode], task: str) -> None:
+        self._check_train(train, task)
         path = fit_path(self.name, config_hash(self), _fingerprint(train), self.seed)
         self.loaded_from_cache = fit_cached(self, path, lambda: self._train(train))
 
+    def training(self, train: Sequence[Episode], task: str, device: str = "cpu") -> "_DETRTraining":
+        """``fit``'s training as resumable steps (``bench train``): the DETR's steps, then in ``finish()`` the
+        fusion model on the trained DETR's detections (a short second stage, run in one go)."""
+        self._check_train(train, task)
+        return _DETRTraining(self, train, device)
+
     def _train(self, train: Sequence[Episode]) -> None:
-        import torch
-
-        from bench.methods.detr_cmac.losses import LossWeights, heatmap_loss, heatmap_targets, set_loss
-
-        c, w = self.config, LossWeights()
-        self.num_joints = train[0].skeleton.num_joints
-        self.moves = sorted({str(m) for ep in train for m in ep.meta.get("frame_moves", ()) if m})
-        windows = self._windows(train)
-        imgs, tgts, sizes = [], [], []
-        for ep, idx in windows:
-            x, size = self._images(ep, idx)          # one decode per video
-            imgs.append(x)
-            sizes.append(size)
-            tgts += [self._targets(ep, int(t), size) for t in idx]
-        flat = torch.from_numpy(np.concatenate(imgs))
-        hm_size = (c.image_size[1] // 4, c.image_size[0] // 4)
-        with _torch_ctx():
-            torch.manual_seed(self.seed)
-            gen = torch.Generator().manual_seed(self.seed)
-            detr, fusion = self._build()
-            opt = torch.optim.AdamW(detr.parameters(), lr=c.lr, weight_decay=1e-4)
-            detr.train()
-            self.losses = []
-            for _ in range(c.steps):
-                idx = torch.randint(0, len(flat), (c.batch_size,), generator=gen)
-                batch = [tgts[int(i)] for i in idx]
-                out = detr(flat[idx])
-                hm = heatmap_targets([t["kpts"] for t in batch], [t["vis"] for t in batch], hm_size)
-                loss = set_loss(out, batch, w) + w.heatmap * heatmap_loss(out["heatmaps"], hm)
-                opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(detr.parameters(), 1.0)
-                opt.step()
-                self.losses.append(float(loss.detach()))
-            detr.eval()
-            self._detr, self._fusion = detr, fusion
-            self._train_fusion(windows, imgs, sizes, tgts, gen)
+        run = self.training(train, "tracking")
+        with run.context():
+            while run.done < run.total_steps:
+                run.step()
+        run.finish()
 
     def _detect(self, x: np.ndarray, size: tuple[int, int]) -> list[dict]:
         """Per frame: kept queries' scores (N,), boxes (N, 4) px, keypoints (N, J, 2) px, feats (N, d)."""

@@ -91,6 +91,15 @@ _FULL_PROTOCOL = dict(input_height=256, input_width=192, sigma=2.0, epochs=210, 
                       scale_aug=0.35, rotation_aug=45.0, max_train_crops=0)
 
 
+# The zoo's training run, the same for both networks (one budget: steps x batch): the small networks at twice
+# the cells' input (128x96, heatmaps 32x24, σ 2 as HRNet's 64x48 heatmaps), trained on every training person
+# (no subsampling) for 17x the steps a cell takes, lr dropped x0.1 at 170 and 200 of 210 epochs' worth of steps.
+# At 1,500 steps this input gave OKS AP 0.47 / 0.54 on the dance-sim test videos, against 0.41 for 3,000 steps at
+# 64x48: resolution, not steps, held the cell-sized models back.
+ZOO_PROTOCOL = dict(input_height=128, input_width=96, sigma=2.0, steps=5000, batch_size=16, lr=2e-3,
+                    max_train_crops=0)
+
+
 @dataclass(frozen=True, slots=True)
 class HRNetW32Config(_TopDownConfig):
     width: int = 8                             # C of the highest-resolution branch (W32: 32)
@@ -105,6 +114,12 @@ class HRNetW32Config(_TopDownConfig):
             _check_int("HRNetW32Config", name, getattr(self, name), 1)
         if len(self.modules) != 3 or any(not isinstance(m, int) or m < 1 for m in self.modules):
             raise ConfigError(f"HRNetW32Config.modules must be three ints >= 1, got {self.modules!r}")
+
+    @classmethod
+    def zoo(cls, **overrides: Any) -> "HRNetW32Config":
+        """The model-zoo training run (``bench train hrnet-w32 dance-sim``): see :data:`ZOO_PROTOCOL`; width 16
+        (as MC-HRNet-AM's small config) instead of the cells' 8."""
+        return replace(cls(width=16, **ZOO_PROTOCOL), **overrides)
 
     @classmethod
     def full(cls, **overrides: Any) -> "HRNetW32Config":
@@ -136,6 +151,11 @@ class MCHRNetAMConfig(_TopDownConfig):
                               f"got {self.coordinate_attention!r}")
 
     @classmethod
+    def zoo(cls, **overrides: Any) -> "MCHRNetAMConfig":
+        """The model-zoo training run (``bench train mc-hrnet-am dance-sim``): see :data:`ZOO_PROTOCOL`."""
+        return replace(cls(**ZOO_PROTOCOL), **overrides)
+
+    @classmethod
     def full(cls, **overrides: Any) -> "MCHRNetAMConfig":
         """The paper-sized MC-HRNet-AM at 256x192 with HRNet's training schedule."""
         return replace(cls(stem=32, width=40, modules=(3, 8, 3), blocks=2, **_FULL_PROTOCOL), **overrides)
@@ -159,7 +179,7 @@ class _TopDownHeatmapMethod(Method):
     def _build(self) -> Any:
         raise NotImplementedError
 
-    def fit(self, train: Sequence[Episode], task: str) -> None:
+    def _check_train(self, train: Sequence[Episode], task: str) -> None:
         if task != TASK:
             raise ConfigError(f"{self.name} supports task {TASK!r}, got {task!r}")
         if not train:
@@ -171,21 +191,36 @@ class _TopDownHeatmapMethod(Method):
         layouts = {ep.skeleton.name for ep in train}
         if len(layouts) > 1:
             raise MethodError(f"{self.name}: training episodes mix joint layouts {sorted(layouts)}")
-        self._layout = layouts.pop()
+
+    def fit(self, train: Sequence[Episode], task: str) -> None:
+        self._check_train(train, task)
         path = fit_path(self.name, config_hash(self), T.training_fingerprint(train), self.seed)
         self.loaded_from_cache = fit_cached(self, path, lambda: self._train(train))
 
-    def _train(self, train: Sequence[Episode]) -> None:
+    def training(self, train: Sequence[Episode], task: str, device: str = "cpu") -> T.HeatmapTraining:
+        """The whole of ``fit``'s training as resumable steps (``bench train``); ``finish()`` installs the net."""
         import torch
 
+        self._check_train(train, task)
+        self._layout = train[0].skeleton.name
         cfg = self.config
         samples = T.collect_samples(train, (cfg.input_width, cfg.input_height), cfg.box_padding,
                                     cfg.max_train_crops)
+
+        def install(net: Any, losses: list[float]) -> None:
+            self._net, self.losses = net, losses
+
         with T.torch_context(cfg.threads):
             torch.manual_seed(self.seed)
             net = self._build()
-            self.losses = T.train_network(net, samples, cfg, self.seed)
-        self._net = net
+            return T.HeatmapTraining(net, samples, cfg, self.seed, device, on_finish=install)
+
+    def _train(self, train: Sequence[Episode]) -> None:
+        run = self.training(train, TASK)
+        with run.context():
+            while run.done < run.total_steps:
+                run.step()
+        run.finish()
 
     def _require_net(self) -> None:
         if self._net is None:

@@ -17,11 +17,13 @@ Frames are read as ``Episode.frames`` promises (BGR uint8) and fed to the networ
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from bench.methods.base import Training
 from bench.methods.common import deterministic_torch
 from bench.methods.hrnet.heatmaps import (apply_affine, box_center_size, crop_affine, dark_kernel, decode,
                                             encode, invert_affine, warp)
@@ -29,7 +31,7 @@ from bench.datasets.frames import iter_frames
 from bench.core.errors import MethodError
 from bench.core.types import Episode
 
-__all__ = ["Samples", "collect_samples", "make_batch", "train_network", "predict_episode", "torch_context",
+__all__ = ["Samples", "collect_samples", "make_batch", "HeatmapTraining", "predict_episode", "torch_context",
            "training_fingerprint", "STRIDE"]
 
 STRIDE = 4                      # heatmaps at input / 4
@@ -127,37 +129,79 @@ def make_batch(s: Samples, idx: np.ndarray, rng: np.random.Generator, cfg: Any) 
 torch_context = deterministic_torch    # deterministic algorithms on a fixed number of intra-op threads
 
 
-def train_network(net: Any, s: Samples, cfg: Any, seed: int) -> list[float]:
-    """Adam on the target-weighted heatmap MSE; returns the loss of every step."""
-    import torch
+class HeatmapTraining(Training):
+    """Adam on the target-weighted heatmap MSE, one step at a time (resumable: :class:`bench.methods.base.Training`).
 
-    n = len(s.crops)
-    steps = cfg.epochs * -(-n // cfg.batch_size) if cfg.epochs > 0 else cfg.steps
-    rng = np.random.default_rng(seed)
-    torch.manual_seed(seed)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    milestones = sorted({int(round(f * steps)) for f in cfg.lr_drops})
-    sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones, gamma=0.1)
-    losses: list[float] = []
-    order = rng.permutation(n)
-    pos = 0
-    net.train()
-    for _ in range(steps):
-        if pos + cfg.batch_size > n:                   # next epoch: reshuffle, drop the ragged tail
-            order, pos = rng.permutation(n), 0
-        idx = order[pos:pos + cfg.batch_size]
-        pos += cfg.batch_size
-        x, y, w = (torch.from_numpy(a) for a in make_batch(s, idx, rng, cfg))
-        out = net(x)
+    ``on_finish(net, losses)`` receives the trained network (in eval mode, on the CPU) after the last step.
+    """
+
+    def __init__(self, net: Any, s: Samples, cfg: Any, seed: int, device: str = "cpu",
+                 on_finish: Callable[[Any, list[float]], None] | None = None):
+        import torch
+
+        self.net, self.samples, self.cfg, self.device, self.on_finish = net.to(device), s, cfg, device, on_finish
+        n = len(s.crops)
+        self.total_steps = cfg.epochs * -(-n // cfg.batch_size) if cfg.epochs > 0 else cfg.steps
+        self.rng = np.random.default_rng(seed)
+        torch.manual_seed(seed)
+        self.opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+        milestones = sorted({int(round(f * self.total_steps)) for f in cfg.lr_drops})
+        self.sched = torch.optim.lr_scheduler.MultiStepLR(self.opt, milestones, gamma=0.1)
+        self.losses: list[float] = []
+        self.order = self.rng.permutation(n)
+        self.pos = 0
+        self.done = 0
+        net.train()
+
+    def context(self) -> Any:
+        return torch_context(self.cfg.threads)
+
+    def lr(self) -> float:
+        return float(self.opt.param_groups[0]["lr"])
+
+    def step(self) -> float:
+        import torch
+
+        cfg, n = self.cfg, len(self.samples.crops)
+        if self.pos + cfg.batch_size > n:              # next epoch: reshuffle, drop the ragged tail
+            self.order, self.pos = self.rng.permutation(n), 0
+        idx = self.order[self.pos:self.pos + cfg.batch_size]
+        self.pos += cfg.batch_size
+        x, y, w = (torch.from_numpy(a).to(self.device) for a in make_batch(self.samples, idx, self.rng, cfg))
+        out = self.net(x)
         wt = w[:, :, None, None]
         loss = 0.5 * torch.mean((out * wt - y * wt) ** 2)   # JointsMSELoss(use_target_weight=True)
-        opt.zero_grad()
+        self.opt.zero_grad()
         loss.backward()
-        opt.step()
-        sched.step()
-        losses.append(float(loss.detach()))
-    net.eval()
-    return losses
+        self.opt.step()
+        self.sched.step()
+        self.losses.append(float(loss.detach()))
+        self.done += 1
+        return self.losses[-1]
+
+    def state(self) -> dict[str, Any]:
+        import torch
+
+        return {"done": self.done, "pos": self.pos, "losses": list(self.losses), "net": self.net.state_dict(),
+                "opt": self.opt.state_dict(), "sched": self.sched.state_dict(),
+                "order": torch.from_numpy(np.asarray(self.order, np.int64)),
+                "rng": json.dumps(self.rng.bit_generator.state), "torch_rng": torch.get_rng_state()}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        import torch
+
+        self.net.load_state_dict(state["net"])
+        self.opt.load_state_dict(state["opt"])
+        self.sched.load_state_dict(state["sched"])
+        self.order = state["order"].numpy().copy()
+        self.rng.bit_generator.state = json.loads(state["rng"])
+        torch.set_rng_state(state["torch_rng"])
+        self.done, self.pos, self.losses = int(state["done"]), int(state["pos"]), [float(v) for v in state["losses"]]
+
+    def finish(self) -> None:
+        net = self.net.cpu().eval()
+        if self.on_finish is not None:
+            self.on_finish(net, list(self.losses))
 
 
 # ---------------------------------------------------------------------------------------------- inference
