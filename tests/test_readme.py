@@ -220,7 +220,8 @@ def test_the_command_table_names_every_option_of_each_help_and_nothing_else():
 # README commands the quick walk does not run (each is parsed, and each is run elsewhere), and why
 _NOT_RUN = {
     "run dlsam-m4 ": "trains for minutes (the pre-training test runs the same path on a small config)",
-    "run mc-hrnet-am ": "trains for minutes",
+    "run mc-hrnet-am ": "trains for minutes (or, --preset zoo, predicts the 10 test videos)",
+    "train mc-hrnet-am ": "trains for most of an hour (tests/test_zoo.py trains, resumes and loads small runs)",
     "data verify": "regenerates every simulated set (tests/sim/test_revisions.py does)",
     "suite smoke": "minutes; CI runs it (.ci/run)",
     "grid --suite smoke --executor ray": "needs a Ray cluster at HEAD; tests/test_ray_cluster.py starts one",
@@ -229,7 +230,7 @@ _NOT_RUN = {
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
 }
 _REWRITES_COMMITTED = {"sweep-sensors", "deadline"}   # run as written it rewrites leaderboards/analysis: run into a scratch --out
-_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "export", "data synth")
+_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "export", "data synth", "train")
 
 
 def _readme_commands() -> list[tuple[str, str]]:

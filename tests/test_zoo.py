@@ -123,6 +123,11 @@ def test_zoo_cell_loads_the_checkpoint(trained, dance_root, tmp_path, monkeypatc
     assert np.isfinite([m.value for m in rec.metrics if m.name == "oks_ap"]).all()
     stored = json.loads(res.path.read_text())
     assert stored["key"]["checkpoint"] == result.entry.sha256
+    # the pose tracker's zoo preset tracks the poses of that checkpoint (its own config stays the tracker's)
+    tr = run_cell("pose-tracker", "dance", split="random-80-20", seed=1, preset="zoo", store=tmp_path / "store",
+                  data_root=dance_root, limit=1).record
+    assert tr.key.checkpoint == result.entry.sha256 and tr.config["pose_source"] == "mc-hrnet-am"
+    assert "mota" in {m.name for m in tr.metrics}
 
 
 def test_missing_or_altered_checkpoint_is_one_error_line(trained, dance_root, tmp_path, monkeypatch, capsys):
@@ -188,3 +193,22 @@ def test_detr_cmac_resumes_to_the_same_model(dance_root, tmp_path):
     assert a["losses"] == b["losses"] and a["fusion_losses"] == b["fusion_losses"]
     for part in ("detr", "fusion"):
         assert all(torch.equal(a[part][k], b[part][k]) for k in a[part])
+
+
+def test_committed_zoo_is_whole():
+    """Every published checkpoint matches its card (sha256, size under 25 MB), with its curve and plot, and
+    loads into its method; its card names a clean git revision and the training side of its split."""
+    from bench.methods.registry import methods
+
+    cards = zoo.entries(zoo.ZOO_DIR)
+    assert cards, "models/zoo holds no card"
+    for card in cards:
+        stem = card["checkpoint"][:-3]
+        ckpt = zoo.ZOO_DIR / card["checkpoint"]
+        assert zoo.sha256_file(ckpt) == card["sha256"] and ckpt.stat().st_size == card["size_bytes"] < 25e6, stem
+        rows = list(csv.DictReader(open(zoo.ZOO_DIR / card["curve"])))
+        assert len(rows) == card["steps"] and (zoo.ZOO_DIR / card["plot"]).exists(), stem
+        assert card["split_side"] == "train" and card["git_dirty"] is False, stem
+        m = methods.get(card["method"])(seed=card["seed"])
+        m.load(ckpt)
+        assert json.loads(json.dumps(m.config_dict())) == card["config"], stem

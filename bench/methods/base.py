@@ -129,6 +129,16 @@ class Method:
         raise MethodError(f"method {self.name!r} has no step-by-step training for the model zoo (methods that "
                           f"have one: see `bench ls baselines`)")
 
+    @classmethod
+    def zoo_method(cls, config: Any) -> str:
+        """The method whose zoo checkpoint a ``--preset zoo`` cell of this method loads: its own, unless it wraps a
+        learned method (the pose tracker's pose source)."""
+        return cls.name
+
+    def load_zoo(self, path: Path) -> None:
+        """Load the zoo checkpoint of :meth:`zoo_method` (a ``--preset zoo`` cell, instead of any training)."""
+        self.load(path)
+
     def save(self, path: Path) -> None:
         """Stateless methods have nothing to save beyond their config."""
         Path(path).write_text(json.dumps(self.config_dict(), sort_keys=True))

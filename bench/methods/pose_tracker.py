@@ -56,6 +56,11 @@ class PoseTrackerConfig:
         """Per-frame poses from MC-HRNet-AM (small config), trained on the cell's training videos."""
         return cls(pose_source="mc-hrnet-am")
 
+    @classmethod
+    def zoo(cls) -> "PoseTrackerConfig":
+        """Per-frame poses from MC-HRNet-AM's zoo checkpoint for the cell's dataset and seed (no training)."""
+        return cls(pose_source="mc-hrnet-am")
+
     def __post_init__(self) -> None:
         if not isinstance(self.pose_source, str) or not self.pose_source:
             raise ConfigError(f"PoseTrackerConfig.pose_source must name a pose source, got {self.pose_source!r}")
@@ -169,6 +174,16 @@ class PoseTracker(Method):
                                   f"(its tasks: {', '.join(cls.tasks)})")
             self._source = cls(seed=self.seed)
         return self._source
+
+    @classmethod
+    def zoo_method(cls, config: PoseTrackerConfig) -> str:
+        if config.pose_source == ORACLE:
+            raise ConfigError(f"{cls.name}: the oracle pose source has no zoo checkpoint; --preset zoo tracks the "
+                              f"poses of a learned source's checkpoint")
+        return config.pose_source
+
+    def load_zoo(self, path) -> None:
+        self._pose_method().load(path)
 
     def fit(self, train: Sequence[Episode], task: str) -> None:
         if task not in self.tasks:

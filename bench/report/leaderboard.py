@@ -19,6 +19,7 @@ from bench.report.text import ci as _ci, csv_num as _csv_num, csv_text as _csv_t
 from bench.report.text import plural as _plural, seeds_text as _seeds_text
 from bench.core.files import atomic_write_bytes
 from bench.core.types import RunRecord
+from bench.run.zoo import ZOO_PRESET
 from bench.report.ranking import MIN_UNITS, RowStats, flags, rank_note, ranks, row_stats
 from bench.run.store import Store, latency_protocol
 from bench.tasks import TASKS, task_impl
@@ -54,7 +55,8 @@ class Table:
 def _variant(method: str, preset: str, pretrain: str, split: str = "", default_split: str = "") -> str:
     """A method's name as tables and plots show it: with its config preset, pre-training set and split (where
     not the task's default), if any."""
-    return (method + (f" ({preset} config)" if preset else "") + (f" ← {pretrain}" if pretrain else "")
+    shown = "zoo checkpoint" if preset == ZOO_PRESET else f"{preset} config"
+    return (method + (f" ({shown})" if preset else "") + (f" ← {pretrain}" if pretrain else "")
             + (f" [{split}]" if split and split != default_split else ""))
 
 

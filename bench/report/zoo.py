@@ -37,5 +37,6 @@ def curve_png(curve_csv: Path, out: Path, title: str) -> Path:
     ax2.set_yscale("log")
     lines = ax.get_legend_handles_labels()
     lines2 = ax2.get_legend_handles_labels()
-    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=7, frameon=False, loc="upper right")
+    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=7, frameon=False, loc="upper center",
+              bbox_to_anchor=(0.5, -0.16), ncol=3)
     return save_png(fig, out)

@@ -202,11 +202,14 @@ def _plan(method: str, dataset: str, task: str | None, split: str | None, seed: 
             raise ConfigError(f"method {method_cls.name!r} cannot fine-tune: pre-training on {entry.dataset} "
                               f"would be discarded by the training folds of split {split_name!r}; pick a split "
                               f"with no training side or a method that fine-tunes")
-    zoo_entry = _zoo_entry(method_cls, ds, split_name, folds, entry, seed) if preset == ZOO_PRESET else None
-    if zoo_entry is not None:
-        from bench.run.zoo import config_of
+    zoo_entry = None
+    if preset == ZOO_PRESET:
+        zoo_cls = methods.get(method_cls.zoo_method(config))
+        zoo_entry = _zoo_entry(zoo_cls, ds, split_name, folds, entry, seed)
+        if zoo_cls is method_cls:                # the checkpoint's own config (a wrapper keeps its preset's)
+            from bench.run.zoo import config_of
 
-        config = config_of(method_cls, zoo_entry)
+            config = config_of(method_cls, zoo_entry)
     key = CellKey(task=task_name, dataset=dataset, dataset_revision=ds.revision, split=split_name,
                   method=method_cls.name, method_version=method_cls.version,
                   config_hash=config_hash(method_cls(config, seed=seed)), seed=seed,
@@ -283,7 +286,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
             model = method_cls(plan.config, seed=seed)
             if plan.zoo is not None:                 # a published checkpoint: no training at all
                 stage(k, f"loading {plan.zoo.checkpoint.name}")
-                model.load(plan.zoo.checkpoint)
+                model.load_zoo(plan.zoo.checkpoint)
             elif pre is not None:
                 stage(k, f"pre-training on {len(plan.pretrain)} episodes of {plan.key.pretrain.dataset}")
                 model.pretrain(pre, plan.task)
