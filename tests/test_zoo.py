@@ -176,6 +176,32 @@ def test_cli_train_and_ls_baselines(dance_root, tmp_path, capsys, monkeypatch):
         assert "no CUDA device" in capsys.readouterr().err
 
 
+def test_default_training_split_has_a_training_side(dance_root):
+    """keypoints2d's default split is 'test' (test-only on dance): with no --split, train takes the one
+    single-fold split that has a training side."""
+    from bench.datasets.registry import datasets
+
+    ds = datasets.get("dance")(root=dance_root)
+    assert "test" in ds.split_protocols() and not ds.folds("test")[0][0]
+    assert training._training_split(ds, "test") == "random-80-20"
+
+
+def test_grid_leaves_out_zoo_cells_without_a_checkpoint(trained, dance_root, monkeypatch):
+    """A suite at --seeds 0,1,2 lists a zoo cell whose seed has no checkpoint as left out, with the command that
+    would make it; the seed that has one runs."""
+    from bench.run.grid import fitting
+    from bench.run.runner import Cell
+
+    out, _ = trained
+    monkeypatch.setenv("BENCH_ZOO", str(out))
+    monkeypatch.setenv("BENCH_DATA", str(dance_root.parent))
+    cells = [Cell(method="mc-hrnet-am", dataset="dance", task="keypoints2d", split="random-80-20", seed=s,
+                  preset="zoo") for s in (0, 1)]
+    ok, left_out = fitting(cells)
+    assert [c.seed for c in ok] == [1]
+    assert [c.seed for c, _ in left_out] == [0] and "bench train mc-hrnet-am dance" in left_out[0][1]
+
+
 def test_detr_cmac_resumes_to_the_same_model(dance_root, tmp_path):
     """The two-stage trainer (DETR steps, then the fusion in finish) resumes exactly too."""
     def stop_at_2(done, total, loss):

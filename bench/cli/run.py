@@ -117,8 +117,12 @@ def _cmd_grid(args) -> int:
     for cell, why in misfits:
         console.print(f"[yellow]left out[/yellow] {escape(cell.method)} x {escape(cell.dataset)}: {escape(why)}",
                       soft_wrap=True)
-    if misfits:
-        console.print(f"{len(misfits)} method x dataset pair(s) left out: no task in common", soft_wrap=True)
+    no_zoo = sum(why.startswith("no zoo checkpoint") for _, why in misfits)
+    if len(misfits) > no_zoo:
+        console.print(f"{len(misfits) - no_zoo} method x dataset pair(s) left out: no task in common", soft_wrap=True)
+    if no_zoo:
+        console.print(f"{no_zoo} zoo cell(s) left out: the zoo has no checkpoint at that seed (bench train makes one)",
+                      soft_wrap=True)
     counts = {"ran": 0, "skipped": 0, "failed": 0}
     from bench.core.progress import progress_bar
 

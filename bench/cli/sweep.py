@@ -56,8 +56,13 @@ def _cmd_deadline(args) -> int:
         for path in paths:
             if store.get(path.stem) is None:
                 raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
-    else:   # every stored cell of a per-frame task on video; still-image sets are left out with a note
-        paths = [p for p, r in store.records() if r.key.task == "keypoints2d"]
+    else:   # every stored cell of the task; still-image sets are left out with a note
+        from bench.tasks import task_impl
+
+        if task_impl(args.task).streaming is None:
+            raise ConfigError(f"--task {args.task}: streaming evaluation is not implemented for it yet (keypoints2d, "
+                              "tracking, fusion)")
+        paths = [p for p, r in store.records() if r.key.task == args.task]
     console = new_console()
     t0 = time.perf_counter()
     curves, skipped = [], []
@@ -73,8 +78,8 @@ def _cmd_deadline(args) -> int:
             if bar is not None:
                 bar.advance(job)
     if not curves:
-        raise ConfigError("no record to draw a deadline curve of (per-frame tasks on video: keypoints2d on dance, "
-                          "dance-sim, posetrack18)")
+        raise ConfigError("no record to draw a deadline curve of (video: keypoints2d on dance, dance-sim, "
+                          "posetrack18; tracking on dance-sim)")
     print_report(curves, console)
     for ds in sorted({d for d, _ in skipped}):
         why = sorted({w for d, w in skipped if d == ds})
@@ -106,8 +111,12 @@ def add_parsers(sub) -> None:
     sw.set_defaults(fn=_cmd_sweep_sensors)
     dl = sub.add_parser("deadline", help="streaming evaluation: each stored cell's score when its outputs arrive "
                                          "after a per-step compute time, from its stored predictions")
-    dl.add_argument("records", nargs="*", help="record files (default: every keypoints2d record on video in the "
+    dl.add_argument("records", nargs="*", help="record files (default: every record of --task on video in the "
                                               "store)")
+    dl.add_argument("--task", default="keypoints2d",
+                    help="without RECORDs, the task whose records to stream: keypoints2d or fusion (from the "
+                         "stored predictions) or tracking (each tracker re-run on the frames it would have started on, "
+                         "minutes per record) (default: %(default)s)")
     dl.add_argument("--store", default=None, help="the store (default: leaderboards/results)")
     dl.add_argument("--data-root", default=None)
     dl.add_argument("--latencies", default=",".join(f"{x:g}" for x in DEFAULT_LATENCIES_MS),
@@ -116,6 +125,6 @@ def add_parsers(sub) -> None:
                     help="the marked point's latency model: measured (the cell's median step time), fixed:MS or "
                          "scaled:K (default: %(default)s)")
     dl.add_argument("--out", default="leaderboards/analysis",
-                    help="folder for deadline.{json,csv} and the plots (default: %(default)s, the committed "
+                    help="folder for deadline[_TASK].{json,csv} and the plots (default: %(default)s, the committed "
                          "analysis)")
     dl.set_defaults(fn=_cmd_deadline)

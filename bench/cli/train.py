@@ -50,7 +50,8 @@ def add_parsers(sub) -> None:
     tr.add_argument("method")
     tr.add_argument("dataset")
     tr.add_argument("--split", default=None, help="single-fold split whose training side it learns from "
-                                                  "(default: the task's, e.g. random-80-20 for dance-sim)")
+                                                  "(default: the task's where it has a training side, else the "
+                                                  "dataset's one such split, e.g. random-80-20 for dance-sim)")
     tr.add_argument("--preset", default="zoo", help="config preset to train (default zoo: what --preset zoo cells load)")
     tr.add_argument("--seed", type=seed_arg, default=0)
     tr.add_argument("--steps", type=int, default=None, help="optimiser steps (default: the preset's)")

@@ -26,7 +26,7 @@ import numpy as np
 from bench.core import safe_io
 from bench.core.errors import ConfigError, DatasetError
 
-__all__ = ["ImageFrames", "VideoFrames", "read_image", "probe_video", "iter_frames", "write_image",
+__all__ = ["ImageFrames", "VideoFrames", "FrameSubset", "read_image", "probe_video", "iter_frames", "write_image",
            "write_video"]
 
 
@@ -196,13 +196,49 @@ def _stack(frames: Iterator[np.ndarray], n: int, path: Path) -> np.ndarray:
     return np.zeros((0, 0, 0, 3), dtype=np.uint8) if out is None else out
 
 
+class FrameSubset:
+    """Some frames of a reader, in order (a streaming re-run's view: the frames the method starts on); read one
+    at a time like the readers, or all at once."""
+
+    def __init__(self, frames: object, index: Sequence[int]):
+        self._frames, self._index = frames, [int(i) for i in index]
+        self._all: Any = None
+
+    def _get(self, i: int) -> np.ndarray:
+        if isinstance(self._frames, (ImageFrames, VideoFrames, FrameSubset)):
+            return self._frames[i]
+        if self._all is None:                   # a callable giving the whole clip, or an in-memory sequence
+            self._all = self._frames() if callable(self._frames) else self._frames
+        return np.asarray(self._all[i])
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        return self._get(self._index[k])
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        if isinstance(self._frames, VideoFrames) and self._index:     # decode in order, not a seek per frame
+            wanted, last = set(self._index), self._index[-1]
+            for t, img in enumerate(self._frames):
+                if t in wanted:
+                    yield img
+                if t >= last:
+                    return
+            return
+        yield from (self._get(i) for i in self._index)
+
+    def __call__(self) -> np.ndarray:
+        return np.stack(list(self))
+
+
 def iter_frames(frames: object, what: str = "frames") -> Iterator[np.ndarray]:
     """The ``(H, W, 3)`` uint8 BGR images of an ``Episode.frames`` value, one at a time.
 
     Accepts a callable returning a ``(T, H, W, 3)`` array or an iterable of ``(H, W, 3)`` arrays (what writers
     receive from the simulator), a reader of this module, or such an array/iterable directly.
     """
-    if isinstance(frames, (ImageFrames, VideoFrames)):
+    if isinstance(frames, (ImageFrames, VideoFrames, FrameSubset)):
         yield from frames
         return
     value = frames() if callable(frames) else frames

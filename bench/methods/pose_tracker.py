@@ -221,9 +221,23 @@ class PoseTracker(Method):
         return preds
 
     def latency_step(self, episode: Episode):
-        """One frame: link the persons of the middle frame to tracks holding the previous frame's poses."""
+        """One frame: the pose source on the middle frame (a learned or pretrained source's own step; the oracle
+        costs nothing), then linking its persons to tracks holding the previous frame's poses."""
         dets = self.detections(episode)
         t = len(dets) // 2
         sig = None if episode.skeleton.sigmas is None else np.asarray(episode.skeleton.sigmas)
         prev, cur = dets[max(t - 1, 0)][..., :2], dets[t][..., :2]
-        return lambda: link_poses([prev, cur], sig, min_oks=self.config.min_oks, max_age=self.config.max_age)
+
+        def link():
+            return link_poses([prev, cur], sig, min_oks=self.config.min_oks, max_age=self.config.max_age)
+
+        src = self._pose_method()
+        pose = None if src is None else src.latency_step(replace(episode, joints2d=None, track_ids=None))
+        if pose is None:
+            return link
+
+        def step():
+            pose()
+            return link()
+
+        return step

@@ -8,9 +8,13 @@ machines, and the cell's own measured per-step time (``latency.p50_ms`` of its r
 it) is marked on it. The floor (:data:`bench.report.ranking.FLOORS`, e.g. ``mean-pose``) is scored the same way at
 its own measured time; ``below_floor_ms`` is the first latency of the grid at which the method scores below it.
 
-Like the sensor sweep it is an analysis, not a leaderboard: ``deadline.json`` (every curve with its provenance),
-``deadline.csv`` and one plot per task, dataset and split, written under ``leaderboards/analysis/``; the store
-is not changed.
+A stateful task (tracking) cannot answer from stored predictions: the method is rebuilt as its cell made it
+(:func:`bench.run.runner.rerunner`: the zoo checkpoint loaded, else trained again) and re-run at each latency on
+the frames it would have started on; the curve is then this machine's, like any run.
+
+Like the sensor sweep it is an analysis, not a leaderboard: per task ``deadline.json`` (keypoints2d) or
+``deadline_<task>.json`` (every curve with its provenance), the same as CSV, and one plot per dataset and split,
+written under ``leaderboards/analysis/``; the store is not changed.
 """
 
 from __future__ import annotations
@@ -24,12 +28,14 @@ import numpy as np
 from bench.core.errors import ConfigError
 from bench.core.types import RunRecord
 from bench.report.ranking import FLOORS
-from bench.run.runner import prepared_episodes
+from bench.run.runner import prepared_episodes, rerunner
 from bench.run.store import Store
 from bench.tasks import task_impl
-from bench.tasks.streaming import DEFAULT_LATENCIES_MS, LatencyModel, schedule, staleness_ms
+from bench.tasks.streaming import (DEFAULT_LATENCIES_MS, LatencyModel, TooLate, expand_rows, frame_subset,
+                                   schedule, staleness_ms, started)
 
-__all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "write_outputs", "print_report", "markdown"]
+__all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "doc_name", "write_outputs", "print_report",
+           "markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,16 +73,25 @@ def _label(rec: RunRecord) -> str:
 
 def streaming_values(record: RunRecord, store: Store, latencies_ms: Sequence[float], *,
                      data_root: str | Path | None = None) -> tuple[list[dict[str, float]], list[float]]:
-    """The task's values (no CIs) of ``record``'s stored predictions streamed at each latency, and the mean
-    staleness of the outputs used; the clean episodes only (robustness copies are not a stream)."""
+    """The task's values (no CIs) of ``record``'s outputs streamed at each latency, and the mean staleness of the
+    outputs used; the episodes the task streams (not robustness copies). A per-frame task streams the
+    stored predictions; a stateful one re-runs the method (trained again, or its zoo checkpoint) on the frames it
+    would have started on at each latency."""
     k = record.key
     task = task_impl(k.task)
-    episodes = [ep for ep in prepared_episodes(record, data_root=data_root) if not ep.condition]
-    by_id = {p.episode_id: p for p in store.load_predictions(record)}
-    missing = [ep.id for ep in episodes if ep.id not in by_id]
-    if missing:
-        raise ConfigError(f"{record.key.task} record {k.method} on {k.dataset}: no stored prediction for episode "
-                          f"{missing[0]!r}")
+    if task.streaming is None:
+        raise ConfigError(f"streaming evaluation of the {k.task} task is not implemented yet (keypoints2d and "
+                          "fusion are streamed from stored predictions, tracking by re-running its methods)")
+    if task.streaming == "rerun":
+        episodes, predict = rerunner(record, data_root=data_root)
+        episodes = [ep for ep in episodes if task.streamed(ep)]
+    else:
+        episodes = [ep for ep in prepared_episodes(record, data_root=data_root) if task.streamed(ep)]
+        by_id = {p.episode_id: p for p in store.load_predictions(record)}
+        missing = [ep.id for ep in episodes if ep.id not in by_id]
+        if missing:
+            raise ConfigError(f"{record.key.task} record {k.method} on {k.dataset}: no stored prediction for "
+                              f"episode {missing[0]!r}")
     stills = [ep.id for ep in episodes if not ep.fps or ep.fps <= 0]
     if stills:
         raise ConfigError(f"{k.dataset} is a set of still images (episode {stills[0]!r} has no frame rate): a "
@@ -87,8 +102,18 @@ def streaming_values(record: RunRecord, store: Store, latencies_ms: Sequence[flo
     values, stale = [], []
     for lat in latencies_ms:
         used = {ep.id: schedule(ep.num_frames, ep.fps, lat) for ep in episodes}
-        preds = [task.stream(ep, by_id[ep.id], used[ep.id]) for ep in episodes]
-        values.append(task.values(episodes, preds))
+        if task.streaming == "rerun":
+            seen = {ep.id: started(ep.num_frames, ep.fps, lat) for ep in episodes}
+            outs = predict([frame_subset(ep, seen[ep.id]) for ep in episodes])
+            rows = [expand_rows(p, seen[ep.id], ep.num_frames) for ep, p in zip(episodes, outs)]
+        else:
+            rows = [by_id[ep.id] for ep in episodes]
+        try:
+            preds = [task.stream(ep, p, used[ep.id]) for ep, p in zip(episodes, rows)]
+        except TooLate:                                 # no point on the curve at this compute time
+            values.append({})
+        else:
+            values.append(task.values(episodes, preds))
         ages = [staleness_ms(used[ep.id], ep.fps) for ep in episodes]
         ages = [a for a in ages if np.isfinite(a)]
         stale.append(float(np.mean(ages)) if ages else float("nan"))
@@ -186,9 +211,15 @@ def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
     return save_png(fig, path)
 
 
+def doc_name(task: str) -> str:
+    """The analysis file stem of ``task``'s curves: ``deadline`` for keypoints2d, ``deadline_<task>`` else."""
+    return "deadline" if task == "keypoints2d" else f"deadline_{task}"
+
+
 def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: float) -> list[Path]:
-    """``deadline.json`` (provenance and every curve), ``deadline.csv`` (one row per record and latency) and
-    ``deadline__<task>__<dataset>__<split>.png``, each written atomically; older plots of other sets removed."""
+    """Per task: ``<doc>.json`` (provenance and every curve), ``<doc>.csv`` (one row per record and latency) and
+    ``deadline__<task>__<dataset>__<split>.png``, each written atomically (:func:`doc_name`); older plots of
+    that task's other sets removed, other tasks' files left as they are."""
     import csv
     import io
     import json
@@ -208,33 +239,39 @@ def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: f
             return [clean(v) for v in x]
         return x
 
-    doc = {"analysis": "deadline curves (streaming evaluation from stored predictions)",
-           "protocol": "bench.tasks.streaming", "provenance": collect(wall_time_s),
-           "curves": [clean(asdict(c)) for c in curves]}
-    js = out_dir / "deadline.json"
-    atomic_write_bytes(js, (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["record", "method", "task", "dataset", "split", "seed", "latency_ms", "metric", "value",
-                "staleness_ms"])
-    for c in curves:
-        for i, lat in enumerate(c.latencies_ms):
-            for name in sorted(c.values):
-                w.writerow([c.record, c.method, c.task, c.dataset, c.split, c.seed, f"{lat:g}", name,
-                            f"{c.values[name][i]:.6f}", f"{c.staleness_ms[i]:.3f}"])
-    cs = out_dir / "deadline.csv"
-    atomic_write_bytes(cs, buf.getvalue().encode())
-    paths = [js, cs]
-    groups: dict[tuple[str, str, str], list[DeadlineCurve]] = {}
-    for c in curves:
-        groups.setdefault((c.task, c.dataset, c.split), []).append(c)
-    for (task, ds, split), cc in sorted(groups.items()):
-        png = _plot(cc, out_dir / f"deadline__{task}__{ds}__{split}.png")
-        if png is not None:
-            paths.append(png)
-    for old in out_dir.glob("deadline__*.png"):     # plots of sets no longer drawn
-        if old not in paths:
-            old.unlink()
+    paths = []
+    for task in sorted({c.task for c in curves}):
+        these = [c for c in curves if c.task == task]
+        how = ("re-run on the frames each method would have started on" if task_impl(task).streaming == "rerun"
+               else "from stored predictions")
+        doc = {"analysis": f"deadline curves (streaming evaluation {how})",
+               "protocol": "bench.tasks.streaming", "provenance": collect(wall_time_s),
+               "curves": [clean(asdict(c)) for c in these]}
+        js = out_dir / f"{doc_name(task)}.json"
+        atomic_write_bytes(js, (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["record", "method", "task", "dataset", "split", "seed", "latency_ms", "metric", "value",
+                    "staleness_ms"])
+        for c in these:
+            for i, lat in enumerate(c.latencies_ms):
+                for name in sorted(c.values):
+                    w.writerow([c.record, c.method, c.task, c.dataset, c.split, c.seed, f"{lat:g}", name,
+                                f"{c.values[name][i]:.6f}", f"{c.staleness_ms[i]:.3f}"])
+        cs = out_dir / f"{doc_name(task)}.csv"
+        atomic_write_bytes(cs, buf.getvalue().encode())
+        written = [js, cs]
+        groups: dict[tuple[str, str], list[DeadlineCurve]] = {}
+        for c in these:
+            groups.setdefault((c.dataset, c.split), []).append(c)
+        for (ds, split), cc in sorted(groups.items()):
+            png = _plot(cc, out_dir / f"deadline__{task}__{ds}__{split}.png")
+            if png is not None:
+                written.append(png)
+        for old in out_dir.glob(f"deadline__{task}__*.png"):     # plots of sets no longer drawn
+            if old not in written:
+                old.unlink()
+        paths.extend(written)
     return paths
 
 
@@ -256,7 +293,8 @@ def print_report(curves: Sequence[DeadlineCurve], console) -> None:
         for c in sorted(cc, key=lambda c: (c.method, c.seed)):
             at = c.at_model.get(c.primary)
             t.add_row(c.method, str(c.seed), "-" if c.model_ms is None else _ms(c.model_ms),
-                      "-" if at is None else f"{at:.4f}", *(f"{v:.4f}" for v in c.values.get(c.primary, ())),
+                      "-" if at is None else f"{at:.4f}",
+                      *(f"{v:.4f}" if np.isfinite(v) else "-" for v in c.values.get(c.primary, ())),
                       "-" if c.below_floor_ms is None else f"{c.below_floor_ms:g} ms")
         console.print(t)
 
@@ -269,7 +307,7 @@ def markdown(task: str, analysis_dir: Path) -> str:
 
     from bench.report.text import md_table
 
-    path = Path(analysis_dir) / "deadline.json"
+    path = Path(analysis_dir) / f"{doc_name(task)}.json"
     if not path.is_file():
         return ""
     doc = json.loads(path.read_text())
@@ -280,8 +318,11 @@ def markdown(task: str, analysis_dir: Path) -> str:
     parts = [f"#### Streaming: {task} scores at the deadline\n\n"
              "At every ground-truth frame the score uses the newest output the method had finished by then, "
              "given a per-step compute time (streaming perception: Li, Wang and Ramanan, ECCV 2020; "
-             "`bench.tasks.streaming`); latency 0 is the offline score. Drawn from the stored predictions by "
-             f"`bench deadline` (analysis/deadline.json: code {str(prov.get('git_sha', '?'))[:7]}, "
+             "`bench.tasks.streaming`); latency 0 is the offline score. "
+             + ("Each method re-run on exactly the frames it would have started on (a tracker's output depends on "
+                "the frames it saw), by " if task_impl(task).streaming == "rerun"
+                else "Drawn from the stored predictions by ")
+             + f"`bench deadline` (analysis/{doc_name(task)}.json: code {str(prov.get('git_sha', '?'))[:7]}, "
              f"{prov.get('cpu', '?')}, {prov.get('date', '?')}). The marked time is each cell's measured median "
              "step (batch 1, one thread, on the machine that ran it); the floor is streamed at its own.\n"]
     groups: dict[tuple[str, str], list[dict]] = {}

@@ -24,7 +24,8 @@ from bench.core.errors import BenchError, ConfigError
 from bench.core.files import atomic_write_bytes
 from bench.run.store import Store, cell_stem
 from bench.run.plugins import load_plugins
-from bench.run.runner import Cell, fits
+from bench.run.runner import Cell, fits, planned
+from bench.run.zoo import ZOO_PRESET, ZooMissing
 
 __all__ = ["CellOutcome", "expand", "fitting", "run_grid", "EXECUTORS"]
 
@@ -63,11 +64,17 @@ def over_seeds(cells: Iterable[Cell], seeds: Sequence[int]) -> list[Cell]:
 
 
 def fitting(cells: Iterable[Cell]) -> tuple[list[Cell], list[tuple[Cell, str]]]:
-    """``(cells that can run, [(cell, why not)])``: a method and a dataset with no task in common are left out
-    before anything runs (an unknown name is an error, as everywhere)."""
+    """``(cells that can run, [(cell, why not)])``, decided before anything runs: a method and a dataset with no
+    task in common are left out, and so is a ``--preset zoo`` cell at a seed the zoo holds no checkpoint for
+    (``bench train`` makes one); an unknown name is an error, as everywhere."""
     ok, skipped = [], []
     for cell in cells:
         why = fits(cell)
+        if why is None and cell.preset == ZOO_PRESET:
+            try:
+                planned(cell)
+            except ZooMissing as exc:
+                why = str(exc)
         if why is None:
             ok.append(cell)
         else:

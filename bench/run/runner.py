@@ -3,6 +3,9 @@
 >>> from bench.run.runner import run_cell                                    # doctest: +SKIP
 >>> result = run_cell("ekf", "aistpp", task="fusion")                   # doctest: +SKIP
 >>> result.record.metric("mpjpe@100ms").value                            # doctest: +SKIP
+
+Kept as one module: planning a cell, executing it, and rebuilding a stored one (rescore, a streaming re-run)
+share the plan, and each must build the cell exactly as the others do.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from bench.methods.base import Method, config_hash
 from bench.core.errors import ConfigError, MethodError, did_you_mean
@@ -26,7 +29,8 @@ from bench.tasks import get_task, task_impl
 from bench.tasks.base import RESAMPLE_SEED
 from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
 
-__all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "run_cell", "rescore", "resolve_task"]
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "rerunner", "run_cell", "rescore",
+           "resolve_task"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -365,6 +369,39 @@ def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tupl
 def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
     """The episodes a stored run predicted, rebuilt from its dataset and task (no method code runs)."""
     return _replan(record, data_root, "")[1]
+
+
+def rerunner(record: RunRecord, *, data_root: str | Path | None = None
+             ) -> tuple[list[Episode], Callable[[Sequence[Episode]], list[Prediction]]]:
+    """The test episodes of a stored run, and its method as the cell made it (each fold's model trained on its
+    training side again, or the zoo checkpoint loaded) as a predict function: what a streaming re-run of a
+    stateful method calls on sub-episodes (:func:`bench.tasks.streaming.frame_subset`, same ids)."""
+    import json
+
+    k = record.key
+    plan, _ = _replan(record, data_root, "")
+    pre = None if plan.zoo is not None else _prepared_pretrain(plan, k.seed)
+    models: dict[str, Method] = {}
+    episodes: list[Episode] = []
+    for train, test in plan.folds:
+        model = plan.method_cls(plan.config, seed=k.seed)
+        if json.loads(json.dumps(model.config_dict())) != json.loads(json.dumps(record.config)):
+            raise ConfigError(f"{k.method} on {k.dataset}: the method's config changed since this run; re-run "
+                              "the cell first")
+        if plan.zoo is not None:
+            model.load_zoo(plan.zoo.checkpoint)
+        elif pre is not None:
+            model.pretrain(pre, plan.task)
+        if train and plan.zoo is None:
+            model.fit(plan.impl.prepare(train, k.seed), plan.task)
+        fold_eps = plan.impl.prepare(test, k.seed)
+        models.update((ep.id, model) for ep in fold_eps)
+        episodes.extend(fold_eps)
+
+    def predict(eps: Sequence[Episode]) -> list[Prediction]:
+        return [p for ep in eps for p in models[ep.id].predict([ep])]
+
+    return episodes, predict
 
 
 def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:

@@ -61,6 +61,19 @@ def _signals_as_interrupt() -> Callable[[], None]:
     return lambda: signal.signal(signal.SIGTERM, previous)
 
 
+def _training_split(ds, task_default: str) -> str:
+    """The split a zoo model learns from when none is named: the task's default where it has a training side,
+    else the dataset's one single-fold split that has one (dance-sim: random-80-20, its 'test' being test-only)."""
+    default = ds.resolve_split(None, task_default)
+    folds = ds.folds(default)
+    if len(folds) == 1 and folds[0][0]:
+        return default
+    trainable = [name for name in ds.split_protocols() if len(f := ds.folds(name)) == 1 and f[0][0]]
+    if len(trainable) == 1:
+        return trainable[0]
+    return default       # none or several: the check below names the splits to choose from
+
+
 def train(method: str, dataset: str, *, split: str | None = None, preset: str | None = ZOO_PRESET, seed: int = 0,
           steps: int | None = None, device: str = "cpu", zoo_dir: Path | None = None,
           data_root: str | Path | None = None, save_every_s: float = 60.0,
@@ -85,7 +98,7 @@ def train(method: str, dataset: str, *, split: str | None = None, preset: str | 
     dataset_cls = datasets.get(dataset)
     task = resolve_task(method_cls, None, dataset_cls)
     ds = dataset_cls(root=data_root)
-    split_name = ds.resolve_split(split, get_task(task).default_split)
+    split_name = split if split is not None else _training_split(ds, get_task(task).default_split)
     folds = ds.folds(split_name)
     if len(folds) != 1 or not folds[0][0]:
         raise ConfigError(f"bench train: split {split_name!r} of {dataset} has {len(folds)} fold(s)"

@@ -75,6 +75,10 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+class ZooMissing(ConfigError):
+    """The zoo holds no checkpoint for the cell (a grid leaves such a cell out and says so; a single run fails)."""
+
+
 def find(method_cls: type[Method], dataset: str, revision: str, split: str, seed: int,
          preset: str = ZOO_PRESET, zoo_dir: Path | None = None) -> ZooEntry:
     """The zoo checkpoint of ``method_cls`` trained on ``dataset`` (at ``revision``, training side of ``split``)
@@ -84,7 +88,7 @@ def find(method_cls: type[Method], dataset: str, revision: str, split: str, seed
     ckpt, card_path = zoo_dir / f"{stem}.pt", zoo_dir / f"{stem}.card.json"
     if not card_path.exists() or not ckpt.exists():
         missing = card_path if not card_path.exists() else ckpt
-        raise ConfigError(f"no zoo checkpoint for {method_cls.name} on {dataset} (seed {seed}): {missing} does not "
+        raise ZooMissing(f"no zoo checkpoint for {method_cls.name} on {dataset} (seed {seed}): {missing} does not "
                           f"exist; train it with `bench train {method_cls.name} {dataset} --split {split} "
                           f"--preset {preset} --seed {seed}`")
     card = _read_card(card_path)

@@ -55,6 +55,9 @@ class TaskBase:
     """Base class of the tasks."""
 
     spec: ClassVar[Task]
+    # how a deadline curve is drawn (bench.tasks.streaming): "stored" (per-frame methods: from the stored
+    # predictions), "rerun" (stateful methods: re-run on the frames they would have started on), None (not yet)
+    streaming: ClassVar[str | None] = None
     figures: ClassVar[tuple[ReportFigure, ...]] = ()
     complexity: ClassVar[ComplexitySection | None] = None
 
@@ -81,12 +84,16 @@ class TaskBase:
 
     def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
         """``prediction`` as a streaming method would have it (:mod:`bench.tasks.streaming`): at each frame ``i``
-        the stored output of frame ``used[i]`` (none where -1). Only tasks whose methods predict frame by frame
-        can answer from stored predictions; the others need their methods re-run on the frames they would have
-        seen, which is not implemented yet."""
-        raise ConfigError(f"streaming evaluation of the {self.spec.name} task needs its methods re-run on the "
-                          "frames they would have seen (stateful methods); only per-frame tasks (keypoints2d) "
-                          "are scored from stored predictions so far")
+        the output of frame ``used[i]`` (none where -1). ``prediction`` has a row per frame: the stored one of a
+        per-frame method, or a re-run's spread over the video (rows it never computed empty). Tasks whose
+        ``streaming`` is None are not streamed yet."""
+        raise ConfigError(f"streaming evaluation of the {self.spec.name} task is not implemented yet (keypoints2d "
+                          "and fusion are streamed from stored predictions, tracking by re-running its methods)")
+
+    def streamed(self, episode: Episode) -> bool:
+        """Whether a deadline curve streams ``episode``: the clean ones by default (a robustness copy, e.g. a
+        blurred video, is not a stream of its own)."""
+        return not episode.condition
 
     def adapt_layout(self, episodes: Sequence[Episode], target: Skeleton) -> list[Episode]:
         """``episodes`` in the joint layout ``target`` (pre-training on another dataset); kept as they are by

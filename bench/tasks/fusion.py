@@ -44,6 +44,26 @@ class FusionTask(TaskBase):
     """Simulates the two streams from ground truth (where the data has none) and scores MPJPE per delay."""
 
     spec = TASKS["fusion"]
+    # a causal fusion method's output for frame j uses what had arrived by j (tests/test_fusion.py checks it);
+    # sensor samples queue while it is busy, so at its next step it has consumed all of them: its output for j
+    # is its offline output for j, and the streaming one follows from the stored predictions
+    streaming = "stored"
+
+    def streamed(self, episode: Episode) -> bool:
+        return True                  # the delay conditions are the sensor streams themselves
+
+    def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
+        """At frame ``i`` the pose output for frame ``used[i]``, on top of the full-body stream's delay; a scored
+        frame whose output is not there yet, or was made before any full-body frame had arrived, is
+        :class:`~bench.tasks.streaming.TooLate`."""
+        from bench.tasks.streaming import TooLate, hold_rows
+
+        start = self.protocol.past_frames
+        held = hold_rows(prediction, used)
+        if held.joints3d is not None and not np.isfinite(held.joints3d[start:]).all():
+            raise TooLate(f"episode {episode.id!r}: a scored frame (from frame {start} on) has no complete output "
+                          "yet at this compute time: it exceeds the history before scoring starts")
+        return held
 
     def __init__(self, protocol: FusionProtocol | None = None):
         self.protocol = protocol or FusionProtocol()

@@ -384,6 +384,7 @@ class Keypoints2DTask(TaskBase):
     """Top-down 2D keypoints with GT boxes: COCO OKS, PCKh@0.5, keypoint accuracy/recall/F, robustness drops."""
 
     spec = TASKS["keypoints2d"]
+    streaming = "stored"          # top-down keypoints are per frame
 
     def __init__(self, protocol: Keypoints2DProtocol | None = None):
         self.protocol = protocol or Keypoints2DProtocol()

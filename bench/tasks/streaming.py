@@ -17,6 +17,13 @@ person by person: the person of track ``k`` at frame ``i`` gets what was predict
 Times are exact: the frame rate and latencies are rationals (:class:`fractions.Fraction`) so a latency of exactly
 ``k`` frames gives exactly the predictions shifted by ``k`` frames, with no rounding at the ties.
 
+A stateful method (a tracker, whose output for a frame depends on the frames it saw before) is re-run instead,
+on exactly the frames it would have started on (:func:`started`): :func:`frame_subset` is the episode as that
+method sees it (the skipped frames are never read), its outputs for those frames are spread back over the
+video's frames (:func:`expand_rows`), and at each frame the newest available one is held (:func:`hold_rows`).
+The frames of such a sub-episode are unevenly spaced; a method that takes the frame rate for its time step
+treats them as consecutive, as it would on a robot that drops frames.
+
 Latency models (:class:`LatencyModel`): ``measured`` (the cell's own median per-step time, ``latency.p50_ms`` in
 its record: one real-time step at batch 1 on one thread on the machine that ran it), ``fixed:MS`` and
 ``scaled:K`` (measured x K, e.g. for a slower robot computer). A constant per-step time is used: the records keep
@@ -32,10 +39,16 @@ import numpy as np
 
 from bench.core.errors import ConfigError
 
-__all__ = ["LatencyModel", "schedule", "staleness_ms", "DEFAULT_LATENCIES_MS"]
+__all__ = ["LatencyModel", "TooLate", "schedule", "started", "staleness_ms", "frame_subset", "expand_rows", "hold_rows",
+           "DEFAULT_LATENCIES_MS"]
 
 # the deadline curve's grid (ms), 10 points: 0 (offline), about one to four frames at 30 fps, then up to a second
 DEFAULT_LATENCIES_MS = (0.0, 33.0, 67.0, 100.0, 133.0, 200.0, 300.0, 400.0, 600.0, 1000.0)
+
+
+class TooLate(ConfigError):
+    """At this compute time a scored frame has no usable output (the task's history is shorter): the curve has
+    no point there."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,18 +98,14 @@ def _rational(x: float | Fraction | str, what: str) -> Fraction:
     return f
 
 
-def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
-    """``(n_frames,)`` int: for each frame, the frame whose output is the newest available at its arrival (-1:
-    no output yet). The method starts on frame 0 at its arrival; after finishing at ``f`` it starts on the newest
-    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc)."""
+def _run(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> tuple[Fraction,
+                                                                                                 list[tuple[Fraction, int]]]:
+    """The frame rate and the method's outputs in order, ``(finish time, frame started on)`` (module doc)."""
     rate = _rational(fps, "frame rate")
     if rate <= 0:
         raise ConfigError(f"streaming needs a video frame rate > 0, got {fps!r} (still images have no stream)")
     lat = _rational(latency_ms, "latency (ms)") / 1000                       # seconds
-    used = np.full(int(n_frames), -1, dtype=np.int64)
-    if n_frames <= 0:
-        return used
-    # finished outputs in order: (finish time, frame); both increase, so a pointer walks them with the frames
+    # finished outputs in order: (finish time, frame); both increase
     done: list[tuple[Fraction, int]] = []
     start_frame, start = 0, Fraction(0)
     while start_frame < n_frames:
@@ -106,7 +115,16 @@ def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fra
         newest = int(finish * rate)                                          # floor: exact for Fractions
         nxt = max(newest, start_frame + 1)
         start_frame, start = nxt, max(finish, Fraction(nxt) / rate)
-    k, current = 0, -1
+    return rate, done
+
+
+def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
+    """``(n_frames,)`` int: for each frame, the frame whose output is the newest available at its arrival (-1:
+    no output yet). The method starts on frame 0 at its arrival; after finishing at ``f`` it starts on the newest
+    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc)."""
+    used = np.full(int(n_frames), -1, dtype=np.int64)
+    rate, done = _run(int(n_frames), fps, latency_ms)
+    k, current = 0, -1                    # a pointer walks the outputs with the frames
     for i in range(int(n_frames)):
         t = Fraction(i) / rate
         while k < len(done) and done[k][0] <= t:
@@ -116,6 +134,12 @@ def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fra
     return used
 
 
+def started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
+    """The frames the method starts on, in order: what a stateful method sees (every frame at latency 0; the
+    last ones may finish after the video and never be used)."""
+    return np.array([f for _, f in _run(int(n_frames), fps, latency_ms)[1]], dtype=np.int64)
+
+
 def staleness_ms(used: np.ndarray, fps: float) -> float:
     """Mean age (ms) of the output used at each frame that has one: ``(i - used[i]) / fps``; NaN without any."""
     used = np.asarray(used)
@@ -123,3 +147,78 @@ def staleness_ms(used: np.ndarray, fps: float) -> float:
     if not ok.any():
         return float("nan")
     return float(np.mean(np.flatnonzero(ok) - used[ok]) * 1000.0 / float(fps))
+
+
+# Episode fields holding one row per frame (what a sub-episode slices)
+_PER_FRAME = ("joints3d", "joints2d", "confidence", "boxes", "track_ids", "angles", "joints3d_true", "head_boxes",
+              "labelled")
+
+
+def frame_subset(episode, frames: np.ndarray):
+    """``episode`` as a method that starts only on ``frames`` (increasing indices) sees it: every per-frame array
+    and the frame reader restricted to those frames, in order; the episode itself when that is every frame.
+    Sensor streams carry their own clocks and delays, which a subset cannot keep: refused."""
+    from dataclasses import replace
+
+    frames = np.asarray(frames, dtype=np.int64)
+    t_n = episode.num_frames
+    if frames.ndim != 1 or (np.diff(frames) <= 0).any() or (len(frames) and (frames[0] < 0 or frames[-1] >= t_n)):
+        raise ConfigError(f"episode {episode.id!r}: expected increasing frame indices in 0..{t_n - 1}")
+    if len(frames) == t_n:
+        return episode
+    if episode.streams:
+        raise ConfigError(f"episode {episode.id!r} has sensor streams (fusion): re-running a filter on some of "
+                          "their frames needs methods that read each sample's time stamp, which they do not yet")
+    fields = {}
+    for name in _PER_FRAME:
+        arr = getattr(episode, name)
+        if arr is not None and np.asarray(arr).shape[:1] == (t_n,):
+            fields[name] = np.asarray(arr)[frames]
+    if episode.frames is not None:
+        from bench.datasets.frames import FrameSubset
+
+        fields["frames"] = FrameSubset(episode.frames, frames)
+    return replace(episode, **fields)
+
+
+_ARRAYS = ("joints3d", "joints2d", "scores", "track_ids", "angles", "angle_confidence")
+
+
+def _empty_like(arr: np.ndarray, n: int) -> np.ndarray:
+    fill = -1 if np.issubdtype(arr.dtype, np.integer) else np.nan
+    return np.full((n, *arr.shape[1:]), fill, dtype=arr.dtype)
+
+
+def _moved(prediction, n_out: int, n_in: int, dst: np.ndarray, src: np.ndarray, what: str):
+    """``prediction`` with rows ``src`` of each array (``n_in`` rows expected) at rows ``dst`` of ``n_out`` empty
+    rows (NaN, -1 track ids)."""
+    from dataclasses import replace
+
+    out = {}
+    for name in _ARRAYS:
+        arr = getattr(prediction, name)
+        if arr is None:
+            continue
+        arr = np.asarray(arr)
+        if arr.shape[0] != n_in:
+            raise ConfigError(f"prediction for {prediction.episode_id!r}: {name} has {arr.shape[0]} rows, expected "
+                              f"{n_in} ({what})")
+        full = _empty_like(arr, n_out)
+        full[dst] = arr[src]
+        out[name] = full
+    return replace(prediction, **out)
+
+
+def expand_rows(prediction, frames: np.ndarray, n_frames: int):
+    """A sub-episode's prediction (one row per frame of ``frames``) as rows of the whole video: row ``frames[m]``
+    is its row ``m``; the frames the method never saw are empty (NaN, -1 track ids)."""
+    frames = np.asarray(frames, dtype=np.int64)
+    return _moved(prediction, n_frames, len(frames), frames, np.arange(len(frames)), "one per frame seen")
+
+
+def hold_rows(prediction, used: np.ndarray):
+    """At frame ``i`` the whole output of frame ``used[i]`` as it was (none where -1): what a stateful method's
+    consumer holds between outputs."""
+    used = np.asarray(used, dtype=np.int64)
+    ok = np.flatnonzero(used >= 0)
+    return _moved(prediction, len(used), len(used), ok, used[ok], "one per frame")

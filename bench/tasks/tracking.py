@@ -158,6 +158,13 @@ class TrackingTask(TaskBase):
 
     spec = TASKS["tracking"]
     metric_specs = TRACKING_METRICS
+    streaming = "rerun"           # a tracker's output depends on the frames it saw: re-run on those
+
+    def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
+        """The tracks of frame ``used[i]`` (boxes, joints and ids as output then) stand for frame ``i``."""
+        from bench.tasks.streaming import hold_rows
+
+        return hold_rows(prediction, used)
 
     def __init__(self, protocol: TrackingProtocol | None = None):
         self.protocol = protocol or TrackingProtocol()

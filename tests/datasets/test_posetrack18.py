@@ -62,6 +62,17 @@ def test_frames_decode_for_labelled_frames_and_clip(sample):
     assert len(video) == 5 and frames.shape == (5, 720, 1280, 3) and frames.dtype == np.uint8
     # the mp4 and the jpgs hold the same frames, each lossy-coded once
     assert np.abs(frames[2].astype(int) - clip[2].astype(int)).mean() < 10
+    # a streaming re-run's view of some frames: the same images, decoded in order or read one by one
+    from bench.datasets.frames import FrameSubset, iter_frames
+
+    for source in (video, clip, lambda: frames):
+        sub = FrameSubset(source, [1, 4])
+        got = list(iter_frames(sub))
+        assert len(sub) == 2 and len(got) == 2 and sub().shape == (2, 720, 1280, 3)
+        for k, i in enumerate((1, 4)):
+            ref = frames[i] if source is not clip else clip[i]
+            np.testing.assert_array_equal(got[k], ref)
+            np.testing.assert_array_equal(sub[k], ref)
 
 
 def test_layout_maps_to_coco17_and_mpii16():

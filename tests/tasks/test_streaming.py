@@ -12,7 +12,8 @@ from bench.core.errors import ConfigError
 from bench.core.types import Episode, Prediction
 from bench.geometry.skeletons import COCO17
 from bench.tasks.keypoints2d import Keypoints2DProtocol, Keypoints2DTask
-from bench.tasks.streaming import LatencyModel, schedule, staleness_ms
+from bench.tasks.streaming import (LatencyModel, expand_rows, frame_subset, hold_rows, schedule, staleness_ms,
+                                   started)
 
 TASK = Keypoints2DTask(Keypoints2DProtocol(perturbations=()))
 
@@ -126,21 +127,26 @@ def test_sparsely_labelled_videos_and_other_tasks_are_refused():
         TASK.stream(sparse, pred, schedule(ep.num_frames, 30, 0))
     from bench.tasks import task_impl
 
-    with pytest.raises(ConfigError, match="re-run"):
-        task_impl("fusion").stream(ep, pred, np.zeros(ep.num_frames, np.int64))
+    with pytest.raises(ConfigError, match="not implemented yet"):
+        task_impl("action").stream(ep, pred, np.zeros(ep.num_frames, np.int64))
+
+
+def _deadline(stem: str, latencies: str, model: str, out):
+    """``bench deadline`` on one committed record into ``out``: the record and the JSON it wrote."""
+    from bench.cli import main
+    from bench.report.deadline import doc_name
+    from bench.run.store import DEFAULT_STORE, Store
+
+    rec = Store(DEFAULT_STORE).get(stem)
+    assert main(["deadline", str(DEFAULT_STORE / "records" / f"{stem}.json"), "--latencies", latencies,
+                 "--model", model, "--out", str(out)]) == 0
+    return rec, json.loads((out / f"{doc_name(rec.key.task)}.json").read_text())
 
 
 def test_bench_deadline_on_a_stored_cell(tmp_path, capsys):
     """The committed mean-pose cell on dance-sim: latency 0 gives its record's oks_ap, the curve falls with
     latency, the JSON states every point and the plot is written."""
-    from bench.cli import main
-    from bench.run.store import DEFAULT_STORE, Store
-
-    stem = "keypoints2d__dance-sim__random-80-20__mean-pose__seed0"
-    rec = Store(DEFAULT_STORE).get(stem)
-    assert main(["deadline", str(DEFAULT_STORE / "records" / f"{stem}.json"), "--latencies", "0,100,400",
-                 "--model", "fixed:67", "--out", str(tmp_path)]) == 0
-    doc = json.loads((tmp_path / "deadline.json").read_text())
+    rec, doc = _deadline("keypoints2d__dance-sim__random-80-20__mean-pose__seed0", "0,100,400", "fixed:67", tmp_path)
     (c,) = doc["curves"]
     ap = c["values"]["oks_ap"]
     assert ap[0] == pytest.approx(next(m.value for m in rec.metrics if m.name == "oks_ap"), abs=1e-12)
@@ -177,3 +183,98 @@ def test_the_committed_deadline_curves_start_at_their_records_offline_scores():
             if name in own:
                 assert values[0] == pytest.approx(own[name], abs=1e-12), (c["record"], name)
         assert c["offline"] == own[c["primary"]]
+
+
+def test_started_frames_are_the_schedules_inputs():
+    # the 1.5 s example above: frames 0, 1, 3, 4, 6, 7 are used; 9 starts at 9.0 and finishes after the video
+    assert started(10, 1, 1500).tolist() == [0, 1, 3, 4, 6, 7, 9]
+    assert started(5, 30, 0).tolist() == [0, 1, 2, 3, 4]
+    used = schedule(40, 30, 100)
+    assert set(used[used >= 0]) <= set(started(40, 30, 100).tolist())
+
+
+def test_frame_subset_expand_and_hold_rows():
+    ep, pred = _video(t_n=10)
+    sub = frame_subset(ep, np.array([0, 4, 7]))
+    assert sub.num_frames == 3 and sub.id == ep.id
+    np.testing.assert_array_equal(sub.joints2d, ep.joints2d[[0, 4, 7]])
+    np.testing.assert_array_equal(sub.track_ids, ep.track_ids[[0, 4, 7]])
+    assert frame_subset(ep, np.arange(10)) is ep
+    with pytest.raises(ConfigError, match="increasing"):
+        frame_subset(ep, np.array([4, 2]))
+    part = Prediction(ep.id, joints2d=pred.joints2d[[0, 4, 7]], track_ids=np.array([[0, 1], [0, 1], [1, 0]]))
+    full = expand_rows(part, np.array([0, 4, 7]), 10)
+    assert full.joints2d.shape[0] == 10 and np.isnan(full.joints2d[1]).all() and full.track_ids[1].tolist() == [-1, -1]
+    held = hold_rows(full, np.array([-1, 0, 0, 0, 0, 4, 4, 4, 7, 7]))
+    assert np.isnan(held.joints2d[0]).all() and held.track_ids[0].tolist() == [-1, -1]
+    np.testing.assert_array_equal(held.joints2d[6], pred.joints2d[4])
+    assert held.track_ids[9].tolist() == [1, 0]
+
+
+def test_tracking_deadline_reruns_the_tracker_on_the_frames_it_started_on(tmp_path):
+    """The committed pose-tracker cell on dance-sim, streamed by re-running it: at latency 0 every value is the
+    record's own; at 100 ms (exactly 3 frames at 30 fps) the tracker sees frames 0, 3, 6, ... only, and frame i
+    holds the output of frame 3 * floor(i / 3) - 3: built here by hand from a run on those frames."""
+    from bench.methods.pose_tracker import PoseTracker, PoseTrackerConfig
+    from bench.run.runner import prepared_episodes
+    from bench.tasks.tracking import TrackingTask
+
+    rec, doc = _deadline("tracking__dance-sim__random-80-20__pose-tracker__seed0", "0,100", "fixed:100", tmp_path)
+    (c,) = doc["curves"]
+    own = {m.name: m.value for m in rec.metrics}
+    for name in ("mota_joint", "mota", "idf1", "hota"):
+        assert c["values"][name][0] == pytest.approx(own[name], abs=1e-12), name
+    episodes = [ep for ep in prepared_episodes(rec) if not ep.condition]
+    assert {ep.fps for ep in episodes} == {30.0}
+    tracker = PoseTracker(PoseTrackerConfig(**rec.config), seed=0)
+    by_hand = []
+    for ep in episodes:
+        seen = np.arange(0, ep.num_frames, 3)
+        sub = Episode(**{**{f: getattr(ep, f) for f in ep.__dataclass_fields__},
+                         **{f: getattr(ep, f)[seen] for f in ("joints2d", "boxes", "track_ids") if getattr(ep, f) is not None}})
+        (p,) = tracker.predict([sub])
+        t = np.arange(ep.num_frames)
+        m = np.where(t >= 3, t // 3 - 1, -1)                # row of the sub-run whose output frame t holds
+        j = np.where((m >= 0)[:, None, None, None], p.joints2d[np.maximum(m, 0)], np.nan)
+        ids = np.where((m >= 0)[:, None], p.track_ids[np.maximum(m, 0)], -1)
+        by_hand.append(Prediction(ep.id, joints2d=j, track_ids=ids))
+    want = TrackingTask().values(episodes, by_hand)
+    for name in ("mota_joint", "mota", "idf1"):
+        assert c["values"][name][1] == pytest.approx(want[name], abs=1e-12), name
+    assert c["values"]["mota"][1] < c["values"]["mota"][0]            # stale tracks are off the moving dancers
+    assert (tmp_path / "deadline__tracking__dance-sim__random-80-20.png").stat().st_size > 1000
+
+
+def test_fusion_hold_last_a_frame_late_is_its_output_scored_against_the_next_frames_truth(tmp_path):
+    """Fusion streams from the stored predictions (a causal filter has consumed every queued sample by its next
+    step): hold-last at just under a frame of compute time uses, at each frame, its offline output for the frame
+    before, i.e. every input is one frame older; built here by hand and scored. Past the 1 s of history the curve
+    has no point."""
+    from bench.report.deadline import deadline_curve
+    from bench.run.runner import prepared_episodes
+    from bench.run.store import DEFAULT_STORE, Store
+    from bench.tasks.fusion import FusionTask
+
+    store = Store(DEFAULT_STORE)
+    stem = "fusion__aistpp__all__hold-last__seed0"
+    rec = store.get(stem)
+    c = deadline_curve(DEFAULT_STORE / "records" / f"{stem}.json", store, (0.0, 33.3, 2000.0))
+    own = {m.name: m.value for m in rec.metrics}
+    assert c.values["mpjpe@100ms"][0] == pytest.approx(own["mpjpe@100ms"], abs=1e-12)
+    episodes = prepared_episodes(rec)
+    by_id = {p.episode_id: p for p in store.load_predictions(rec)}
+    late = [Prediction(ep.id, joints3d=np.concatenate([np.full_like(by_id[ep.id].joints3d[:1], np.nan),
+                                                       by_id[ep.id].joints3d[:-1]])) for ep in episodes]
+    want = FusionTask().values(episodes, late)
+    for name in ("mpjpe@100ms", "mpjpe@400ms", "mpjpe_abs@100ms"):
+        assert c.values[name][1] == pytest.approx(want[name], abs=1e-12), name
+    assert c.values["mpjpe@100ms"][1] > c.values["mpjpe@100ms"][0]
+    assert np.isnan(c.values["mpjpe@100ms"][2])                   # 2 s of compute: no output in the scored frames
+
+
+def test_bench_deadline_task_without_streaming_is_one_error_line(capsys):
+    from bench.cli import main
+
+    assert main(["deadline", "--task", "action"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --task action") and "not implemented" in err and err.count("\n") == 1
