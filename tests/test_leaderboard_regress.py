@@ -265,3 +265,12 @@ def test_bench_compare_prints_the_paired_difference_its_ci_and_p(filled, tmp_pat
     assert main(["compare", str(a), str(b)]) == 0
     out = capsys.readouterr().out
     assert "paired 95% CI of B - A" in out and "0.0078" in out
+
+
+def test_a_limited_run_is_its_own_row(filled, tmp_path):
+    """A --limit run scores fewer episodes: it never pools with the full cell's seeds."""
+    run_cell("hold-last", "aistpp-sim", store=filled, limit=2)
+    run_cell("hold-last", "aistpp-sim", store=filled)
+    build(filled, tmp_path)
+    text = (tmp_path / "README.md").read_text()
+    assert "| hold-last (first 2 episodes per fold) |" in text and "0 (seed-independent) | 2 |" in text

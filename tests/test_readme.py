@@ -76,7 +76,8 @@ def test_readme_tolerance_table_matches_the_methods_numerics():
     assert re.search(r"1e-9 x max\(1", text)
 
 
-_ANNOTATED = re.compile(r"(\d+(?:\.\d+)?)<!--([rpta]) ([^>]*?)-->")
+# a negative number is written with the minus sign U+2212 (a hyphen before a number is a range's dash)
+_ANNOTATED = re.compile(r"(\u2212?\d+(?:\.\d+)?)<!--([rpta]) ([^>]*?)-->")
 
 
 def _analysis_value(name: str, path: str) -> float:
@@ -109,7 +110,7 @@ def test_readme_numbers_match_their_records():
     generated leaderboard table, ``leaderboards/TABLE.csv``: the mean over its seeds; ROW is the method, then
     ``+PRESET`` and ``<PRETRAIN`` where it has them), ``<!--a NAME PATH-->`` (an analysis output,
     ``leaderboards/analysis/NAME.json``, see :func:`_analysis_value`) or ``<!--p WHERE-->`` (a paper's own
-    number)."""
+    number); a negative one starts with U+2212, the minus sign."""
     from bench.report.claims import CLAIMS
     from bench.run.store import Store
 
@@ -122,6 +123,7 @@ def test_readme_numbers_match_their_records():
         loose = re.findall(r"(?<![\w@.\[-])\d+\.\d+(?![\w\]])", bare)
         assert not loose, f"numbers without a source in a checked block: {loose}"
         for shown, kind, ref in _ANNOTATED.findall(block):
+            shown = shown.replace("\u2212", "-")
             if kind == "p":       # a paper's number: one of the claims bench/report/claims.py transcribes
                 digits = len(shown.split(".")[1]) if "." in shown else 0
                 assert any(f"{c.value:.{digits}f}" == shown for c in CLAIMS), f"{shown} ({ref}) is no paper claim"
@@ -229,8 +231,8 @@ _NOT_RUN = {
     "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
 }
-_REWRITES_COMMITTED = {"sweep-sensors", "deadline"}   # run as written it rewrites leaderboards/analysis: run into a scratch --out
-_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "export", "data synth", "train")
+_REWRITES_COMMITTED = {"sweep-sensors", "deadline", "early"}   # run as written it rewrites leaderboards/analysis: run into a scratch --out
+_WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "early", "export", "data synth", "train")
 
 
 def _readme_commands() -> list[tuple[str, str]]:

@@ -18,6 +18,8 @@
     bench data verify [NAME ...] [--root DIR] [--update]
     bench score coco-keypoints GT.json RESULTS.json [--json]
     bench sweep-sensors [--dataset aistpp] [--methods hold-last,ekf,ekf-ca] [--noise ...] [--drift ...] [--out DIR]
+    bench deadline [RECORD ...] [--task keypoints2d|tracking|fusion] [--latencies 0,33,...] [--model measured] [--out DIR]
+    bench early [RECORD ...] [--fractions 0.1,0.2,...] [--out DIR]
 
 User errors print one line (``error: ...``) and exit 2. Heavy modules are imported inside the commands, so
 ``bench ls`` stays fast and imports no torch.

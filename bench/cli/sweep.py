@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bench.cli.common import new_console, numbers, rel_path, seed_list
-from bench.tasks.streaming import DEFAULT_LATENCIES_MS
+from bench.tasks.streaming import DEFAULT_FRACTIONS, DEFAULT_LATENCIES_MS
 
 
 def _cmd_sweep_sensors(args) -> int:
@@ -35,59 +35,92 @@ def _cmd_sweep_sensors(args) -> int:
     return 0
 
 
-def _cmd_deadline(args) -> int:
+def _curves(args, task: str, what: str, errors, make) -> tuple[list, list[tuple[str, str]], object, float]:
+    """The curves ``make(path, store)`` draws of the named records, else of every ``task`` record in the store
+    (those it cannot draw left out with why, by dataset), under a progress bar; ``(curves, left out, console,
+    seconds)``. A named record that cannot be drawn is an error."""
     import time
 
-    from rich.markup import escape
-
+    from bench.cli.common import record_store
     from bench.core.errors import ConfigError
     from bench.core.progress import progress_bar
-    from bench.report.deadline import deadline_curve, print_report, write_outputs
     from bench.run.store import Store
-    from bench.tasks.streaming import LatencyModel
 
-    from bench.cli.common import record_store
-
-    model = LatencyModel.parse(args.model)
-    lats = numbers(args.latencies, "--latencies")
     store = Store(record_store(args.records, args.store))
     if args.records:
         paths = [Path(p) for p in args.records]
         for path in paths:
             if store.get(path.stem) is None:
                 raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
-    else:   # every stored cell of the task; still-image sets are left out with a note
-        from bench.tasks import task_impl
-
-        if task_impl(args.task).streaming is None:
-            raise ConfigError(f"--task {args.task}: streaming evaluation is not implemented for it yet (keypoints2d, "
-                              "tracking, fusion)")
-        paths = [p for p, r in store.records() if r.key.task == args.task]
+    else:
+        paths = [p for p, r in store.records() if r.key.task == task]
     console = new_console()
     t0 = time.perf_counter()
     curves, skipped = [], []
     with progress_bar(console=console) as bar:
-        job = bar.add_task("deadline curves", total=len(paths)) if bar is not None else None
+        job = bar.add_task(what, total=len(paths)) if bar is not None else None
         for path in paths:
             try:
-                curves.append(deadline_curve(path, store, lats, model=model, data_root=args.data_root))
-            except ConfigError as exc:
+                curves.append(make(path, store))
+            except errors as exc:
                 if args.records:
                     raise
                 skipped.append((store.get(path.stem).key.dataset, str(exc)))
             if bar is not None:
                 bar.advance(job)
-    if not curves:
-        raise ConfigError("no record to draw a deadline curve of (video: keypoints2d on dance, dance-sim, "
-                          "posetrack18; tracking on dance-sim)")
+    return curves, skipped, console, time.perf_counter() - t0
+
+
+def _report(curves, skipped, console, seconds: float, out: str, print_report, write_outputs) -> int:
+    from rich.markup import escape
+
     print_report(curves, console)
     for ds in sorted({d for d, _ in skipped}):
         why = sorted({w for d, w in skipped if d == ds})
         n = sum(d == ds for d, _ in skipped)
         console.print(f"left out {n} record(s) on {ds}: {escape(why[0])}", soft_wrap=True)
-    written = write_outputs(curves, Path(args.out), time.perf_counter() - t0)
+    written = write_outputs(curves, Path(out), seconds)
     console.print("wrote " + ", ".join(rel_path(p) for p in written))
     return 0
+
+
+def _cmd_deadline(args) -> int:
+    from bench.core.errors import ConfigError
+    from bench.report.deadline import deadline_curve, print_report, write_outputs
+    from bench.tasks import task_impl
+    from bench.tasks.streaming import LatencyModel
+
+    model = LatencyModel.parse(args.model)
+    lats = numbers(args.latencies, "--latencies")
+    if not args.records and task_impl(args.task).streaming is None:
+        raise ConfigError(f"--task {args.task}: streaming evaluation is not implemented for it yet (keypoints2d, "
+                          "tracking, fusion)")
+    curves, skipped, console, seconds = _curves(
+        args, args.task, "deadline curves", ConfigError,
+        lambda path, store: deadline_curve(path, store, lats, model=model, data_root=args.data_root))
+    if not curves:   # still-image sets and the like are left out with a note
+        raise ConfigError("no record to draw a deadline curve of (video: keypoints2d on dance, dance-sim, "
+                          "posetrack18; tracking on dance-sim; fusion)")
+    return _report(curves, skipped, console, seconds, args.out, print_report, write_outputs)
+
+
+def _cmd_early(args) -> int:
+    from bench.core.errors import BenchError, ConfigError
+    from bench.report.early import early_curve, print_report, write_outputs
+
+    fractions = numbers(args.fractions, "--fractions")
+    curves, skipped, console, seconds = _curves(
+        args, "action", "early-recognition curves", BenchError,
+        lambda path, store: early_curve(path, store, fractions, data_root=args.data_root))
+    if not curves:
+        raise ConfigError("no action record to draw an early-recognition curve of")
+    return _report(curves, skipped, console, seconds, args.out, print_report, write_outputs)
+
+
+def _store_args(p, default: str) -> None:
+    p.add_argument("records", nargs="*", help=f"record files (default: {default})")
+    p.add_argument("--store", default=None, help="the store (default: leaderboards/results)")
+    p.add_argument("--data-root", default=None)
 
 
 def add_parsers(sub) -> None:
@@ -111,14 +144,11 @@ def add_parsers(sub) -> None:
     sw.set_defaults(fn=_cmd_sweep_sensors)
     dl = sub.add_parser("deadline", help="streaming evaluation: each stored cell's score when its outputs arrive "
                                          "after a per-step compute time, from its stored predictions")
-    dl.add_argument("records", nargs="*", help="record files (default: every record of --task on video in the "
-                                              "store)")
+    _store_args(dl, "every record of --task on video in the store")
     dl.add_argument("--task", default="keypoints2d",
                     help="without RECORDs, the task whose records to stream: keypoints2d or fusion (from the "
                          "stored predictions) or tracking (each tracker re-run on the frames it would have started on, "
                          "minutes per record) (default: %(default)s)")
-    dl.add_argument("--store", default=None, help="the store (default: leaderboards/results)")
-    dl.add_argument("--data-root", default=None)
     dl.add_argument("--latencies", default=",".join(f"{x:g}" for x in DEFAULT_LATENCIES_MS),
                     help="the curve's per-step compute times, ms, comma-separated (default: %(default)s)")
     dl.add_argument("--model", default="measured",
@@ -128,3 +158,12 @@ def add_parsers(sub) -> None:
                     help="folder for deadline[_TASK].{json,csv} and the plots (default: %(default)s, the committed "
                          "analysis)")
     dl.set_defaults(fn=_cmd_deadline)
+    ea = sub.add_parser("early", help="early recognition: each stored action cell's accuracy from the first 10 %%, "
+                                      "20 %%, ... of every test sequence (the method re-run)")
+    _store_args(ea, "every action record in the store")
+    ea.add_argument("--fractions", default=",".join(f"{x:g}" for x in DEFAULT_FRACTIONS),
+                    help="shares of each sequence observed, in (0, 1], comma-separated (default: %(default)s)")
+    ea.add_argument("--out", default="leaderboards/analysis",
+                    help="folder for early_action.{json,csv} and the plots (default: %(default)s, the committed "
+                         "analysis)")
+    ea.set_defaults(fn=_cmd_early)

@@ -34,8 +34,9 @@ from bench.tasks import task_impl
 from bench.tasks.streaming import (DEFAULT_LATENCIES_MS, LatencyModel, TooLate, expand_rows, frame_subset,
                                    schedule, staleness_ms, started)
 
-__all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "doc_name", "write_outputs", "print_report",
-           "markdown"]
+__all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "row_label", "floor_record", "curve_axes",
+           "json_clean", "plot_sets", "doc_name",
+           "write_outputs", "print_report", "markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,7 +66,8 @@ def _ms(v: float) -> str:
     return f"{v:.3g}" if v < 10 else f"{v:.1f}"
 
 
-def _label(rec: RunRecord) -> str:
+def row_label(rec: RunRecord) -> str:
+    """The leaderboard's row label of a record: method[+preset][<pretrain]."""
     k = rec.key
     out = k.method + (f"+{k.preset}" if k.preset else "")
     return out + (f"<{k.pretrain.dataset}" if k.pretrain else "")
@@ -125,7 +127,8 @@ def _measured(record: RunRecord) -> float | None:
     return float(v) if isinstance(v, (int, float)) and np.isfinite(v) and v >= 0 else None
 
 
-def _floor_record(record: RunRecord, store: Store) -> RunRecord | None:
+def floor_record(record: RunRecord, store: Store) -> RunRecord | None:
+    """The task's floor (``FLOORS``) on the record's set, lowest seed, where the store has it."""
     k = record.key
     floor = FLOORS.get(k.task)
     if floor is None or k.method == floor:
@@ -133,7 +136,7 @@ def _floor_record(record: RunRecord, store: Store) -> RunRecord | None:
     found = [r for _, r in store.records()
              if r.key.method == floor and (r.key.task, r.key.dataset, r.key.split) == (k.task, k.dataset, k.split)
              and r.key.limit == k.limit]
-    return min(found, key=lambda r: (r.key.seed, _label(r))) if found else None
+    return min(found, key=lambda r: (r.key.seed, row_label(r))) if found else None
 
 
 def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float] = DEFAULT_LATENCIES_MS, *,
@@ -156,7 +159,7 @@ def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float
     values = {n: tuple(float(v.get(n, np.nan)) for v in vals[:len(lats)]) for n in names}
     at_model = vals[-1] if model_ms is not None else {}
     offline = next((m.value for m in rec.metrics if m.name == primary), float("nan"))
-    floor_rec = _floor_record(rec, store)
+    floor_rec = floor_record(rec, store)
     floor_value = below = None
     if floor_rec is not None:
         f_ms = _measured(floor_rec) or 0.0
@@ -166,21 +169,37 @@ def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float
             worse = [x for x, v in zip(lats, values.get(primary, ())) if (v < floor_value if higher
                                                                            else v > floor_value)]
             below = worse[0] if worse else None
-    return DeadlineCurve(Path(record_path).stem, _label(rec), k.task, k.dataset, k.split, k.seed, primary,
+    return DeadlineCurve(Path(record_path).stem, row_label(rec), k.task, k.dataset, k.split, k.seed, primary,
                          float(offline), lats, values, tuple(stale[:len(lats)]), model.label, model_ms,
                          {n: float(v) for n, v in at_model.items()},
-                         _label(floor_rec) if floor_rec is not None else None, floor_value, below)
+                         row_label(floor_rec) if floor_rec is not None else None, floor_value, below)
+
+
+def curve_axes(curves) -> tuple[object, object, dict]:
+    """A figure and axes for one set's curves, and a style per ``"<method> (seed N)"`` label."""
+    from bench.report.plots import pyplot, series_styles
+
+    fig, ax = pyplot().subplots(figsize=(5.4, 3.4))
+    return fig, ax, series_styles(sorted({f"{c.method} (seed {c.seed})" for c in curves}))
+
+
+def json_clean(x):
+    """``x`` with non-finite floats as None (JSON has no NaN), through dicts, lists and tuples."""
+    if isinstance(x, float):
+        return x if np.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_clean(v) for v in x]
+    return x
 
 
 def _plot(curves: Sequence[DeadlineCurve], path: Path) -> Path | None:
-    from bench.report.plots import pyplot, save_png, legend_outside, series_styles
+    from bench.report.plots import save_png, legend_outside
 
     if not curves:
         return None
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5.4, 3.4))
-    labels = sorted({f"{c.method} (seed {c.seed})" for c in curves})
-    styles = series_styles(labels)
+    fig, ax, styles = curve_axes(curves)
     primary = curves[0].primary
     for c in sorted(curves, key=lambda c: (c.method, c.seed)):
         lab = f"{c.method} (seed {c.seed})"
@@ -229,16 +248,6 @@ def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: f
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-
-    def clean(x):
-        if isinstance(x, float):
-            return x if np.isfinite(x) else None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        return x
-
     paths = []
     for task in sorted({c.task for c in curves}):
         these = [c for c in curves if c.task == task]
@@ -246,7 +255,7 @@ def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: f
                else "from stored predictions")
         doc = {"analysis": f"deadline curves (streaming evaluation {how})",
                "protocol": "bench.tasks.streaming", "provenance": collect(wall_time_s),
-               "curves": [clean(asdict(c)) for c in these]}
+               "curves": [json_clean(asdict(c)) for c in these]}
         js = out_dir / f"{doc_name(task)}.json"
         atomic_write_bytes(js, (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
         buf = io.StringIO()
@@ -260,19 +269,25 @@ def write_outputs(curves: Sequence[DeadlineCurve], out_dir: Path, wall_time_s: f
                                 f"{c.values[name][i]:.6f}", f"{c.staleness_ms[i]:.3f}"])
         cs = out_dir / f"{doc_name(task)}.csv"
         atomic_write_bytes(cs, buf.getvalue().encode())
-        written = [js, cs]
-        groups: dict[tuple[str, str], list[DeadlineCurve]] = {}
-        for c in these:
-            groups.setdefault((c.dataset, c.split), []).append(c)
-        for (ds, split), cc in sorted(groups.items()):
-            png = _plot(cc, out_dir / f"deadline__{task}__{ds}__{split}.png")
-            if png is not None:
-                written.append(png)
-        for old in out_dir.glob(f"deadline__{task}__*.png"):     # plots of sets no longer drawn
-            if old not in written:
-                old.unlink()
-        paths.extend(written)
+        paths += [js, cs, *plot_sets(these, out_dir, f"deadline__{task}", _plot)]
     return paths
+
+
+def plot_sets(curves, out_dir: Path, prefix: str, plot) -> list[Path]:
+    """``plot(curves of one dataset and split, path)`` to ``<prefix>__<dataset>__<split>.png`` for each set;
+    older ``<prefix>__*.png`` plots of sets no longer drawn are removed. The plots written."""
+    groups: dict[tuple[str, str], list] = {}
+    for c in curves:
+        groups.setdefault((c.dataset, c.split), []).append(c)
+    written = []
+    for (ds, split), cc in sorted(groups.items()):
+        png = plot(cc, out_dir / f"{prefix}__{ds}__{split}.png")
+        if png is not None:
+            written.append(png)
+    for old in out_dir.glob(f"{prefix}__*.png"):
+        if old not in written:
+            old.unlink()
+    return written
 
 
 def print_report(curves: Sequence[DeadlineCurve], console) -> None:

@@ -55,9 +55,8 @@ class Table:
 def _variant(method: str, preset: str, pretrain: str, split: str = "", default_split: str = "") -> str:
     """A method's name as tables and plots show it: with its config preset, pre-training set and split (where
     not the task's default), if any."""
-    shown = "zoo checkpoint" if preset == ZOO_PRESET else f"{preset} config"
-    return (method + (f" ({shown})" if preset else "") + (f" ← {pretrain}" if pretrain else "")
-            + (f" [{split}]" if split and split != default_split else ""))
+    return (method + (f" ({'zoo checkpoint' if preset == ZOO_PRESET else preset + ' config'})" if preset else "")
+            + (f" ← {pretrain}" if pretrain else "") + (f" [{split}]" if split and split != default_split else ""))
 
 
 def _cell(st: RowStats, digits: int, with_ci: bool) -> str:
@@ -86,16 +85,17 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
     for rel, r in recs:
         k = r.key
         variant = (k.method, k.preset or "", k.pretrain.dataset if k.pretrain else "", k.pretrain.split if
-                   k.pretrain else "", _reads_ground_truth(k.method, r.config))
+                   k.pretrain else "", _reads_ground_truth(k.method, r.config), k.limit or 0)
         groups.setdefault((k.task, k.dataset, k.split), {}).setdefault(variant, []).append((rel, r))
     out = []
     for (task, dataset, split) in sorted(groups):
         spec = TASKS[task]
         rows: list[_Row] = []
         names: set[str] = set()
-        for (method, preset, pretrain, _, oracle), members in sorted(groups[(task, dataset, split)].items()):
+        for (method, preset, pretrain, _, oracle, limit), members in sorted(groups[(task, dataset, split)].items()):
             members.sort(key=lambda m: m[1].key.seed)
-            label = _variant(method, preset, pretrain) + (" (oracle input)" if oracle else "")
+            label = (_variant(method, preset, pretrain) + (" (oracle input)" if oracle else "")
+                     + (f" (first {limit} episodes per fold)" if limit else ""))   # a --limit run is its own row
             seeds = tuple(m[1].key.seed for m in members)
             by_name: dict[str, list] = {}
             for _, r in members:
@@ -343,10 +343,10 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
                 parts.append(f"{fig.caption}\n\n![{fig.alt}]({fig.path})\n")
         if out_dir is not None:
             from bench.report.deadline import markdown as deadline_markdown
+            from bench.report.early import markdown as early_markdown
 
-            streaming = deadline_markdown(task, out_dir / "analysis")
-            if streaming:
-                parts.append(streaming)
+            parts.extend(s for s in (deadline_markdown(task, out_dir / "analysis"),
+                                     early_markdown(task, out_dir / "analysis")) if s)
     if not tabs:
         parts.append("The store is empty: run `bench suite default`, then `bench leaderboard`.\n")
     if times:

@@ -18,6 +18,8 @@ FUSION = ("hold-last", "ekf", "ekf-ca")
 LEARNED_FUSION = ("dlsam", "dlsam-m4", "dlsam-m4-keep", "dlspf")   # dlsam-m4-keep reuses dlsam-m4's training
 ACTION_SKELETON = ("skeleton-cnn", "knn-dtw", "majority")
 ANGLES = ("angles-raw", "angles-sparse", "angles-ekf")
+ZOO_KEYPOINTS = ("mc-hrnet-am", "hrnet-w32")
+
 
 # Every method on every dataset it applies to. A contract test checks that each registered method appears, so
 # a new method cannot be left out of the tables by accident.
@@ -31,6 +33,9 @@ COVERAGE: tuple[Cell, ...] = (
     *(C("blazepose", d, "keypoints2d") for d in ("coco", "mpii", "posetrack18")),   # real images
     # the box-only floor of top-down keypoints: the mean pose of the real COCO sample's people, in each GT box
     *(C("mean-pose", d, "keypoints2d", pretrain="coco") for d in ("mpii", "posetrack18")),
+    # zoo checkpoints (models/zoo), inference only: CI never trains
+    C("mc-hrnet-am", "dance-sim", "keypoints2d", "random-80-20", preset="zoo"),
+    C("detr-cmac", "dance-sim", "tracking", "random-80-20", preset="zoo"),
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
 FULL_ONLY: tuple[Cell, ...] = (
@@ -54,6 +59,13 @@ FULL_ONLY: tuple[Cell, ...] = (
     # pose of the same training side
     *(C(m, d, "keypoints2d", pretrain="dance-sim:random-80-20") for m in ("mc-hrnet-am", "hrnet-w32", "mean-pose")
       for d in ("coco", "mpii")),
+    # the model zoo (models/zoo, `bench train`): the same networks trained far longer, loaded without training, on
+    # the dance-sim test videos and on the real COCO, MPII and PoseTrack18 samples; detr-cmac and the simple
+    # tracker on the zoo MC-HRNet-AM's poses
+    C("hrnet-w32", "dance-sim", "keypoints2d", "random-80-20", preset="zoo"),
+    *(C(m, d, "keypoints2d", preset="zoo", pretrain="dance-sim:random-80-20") for m in ZOO_KEYPOINTS
+      for d in ("coco", "mpii", "posetrack18")),
+    C("pose-tracker", "dance-sim", "tracking", "random-80-20", preset="zoo"),
     # paper 001's protocol: WAE and time-stepping pre-trained on AIST++-format dance, fine-tuned on the D-LSAM set
     *(C(m, "dlsam-sim", "fusion", "dlsam-1-2", pretrain="aistpp-sim") for m in LEARNED_FUSION),
 )

@@ -27,6 +27,7 @@ LABEL = "action"
 class ActionTask(TaskBase):
     spec = TASKS["action"]
     bootstrap_resamples = 1000
+    early = True                  # the first part of a sequence is a sequence: early recognition
 
     def protocol_hash(self) -> str:
         # in insertion order, unlike the other tasks' (the committed records carry this hash)

@@ -58,6 +58,8 @@ class TaskBase:
     # how a deadline curve is drawn (bench.tasks.streaming): "stored" (per-frame methods: from the stored
     # predictions), "rerun" (stateful methods: re-run on the frames they would have started on), None (not yet)
     streaming: ClassVar[str | None] = None
+    # whether a prefix of an episode is still an input of the task (early recognition, bench.report.early)
+    early: ClassVar[bool] = False
     figures: ClassVar[tuple[ReportFigure, ...]] = ()
     complexity: ClassVar[ComplexitySection | None] = None
 

@@ -40,10 +40,12 @@ import numpy as np
 from bench.core.errors import ConfigError
 
 __all__ = ["LatencyModel", "TooLate", "schedule", "started", "staleness_ms", "frame_subset", "expand_rows", "hold_rows",
-           "DEFAULT_LATENCIES_MS"]
+           "DEFAULT_LATENCIES_MS", "DEFAULT_FRACTIONS"]
 
 # the deadline curve's grid (ms), 10 points: 0 (offline), about one to four frames at 30 fps, then up to a second
 DEFAULT_LATENCIES_MS = (0.0, 33.0, 67.0, 100.0, 133.0, 200.0, 300.0, 400.0, 600.0, 1000.0)
+# early recognition's grid (bench.report.early): the share of each sequence observed, 10 % steps
+DEFAULT_FRACTIONS = tuple(round(0.1 * k, 1) for k in range(1, 11))
 
 
 class TooLate(ConfigError):
