@@ -146,9 +146,9 @@ def test_pose_tracker_on_blazepose_poses_with_the_gt_joints_hidden(coco_run):
     from dataclasses import replace
 
     from bench.methods.pose_tracker import PoseTracker, PoseTrackerConfig
-    from bench.run.runner import _config
+    from bench.run.runner import preset_config
 
-    assert _config(PoseTracker, "blazepose") == PoseTrackerConfig.blazepose()
+    assert preset_config(PoseTracker, "blazepose") == PoseTrackerConfig.blazepose()
     ep = TASK.prepare(datasets.get("coco")().episodes(), 0)[0]
     hidden = replace(ep, joints2d=None, track_ids=None)
     (pred,) = BlazePose().predict([hidden])

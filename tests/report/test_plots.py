@@ -15,18 +15,18 @@ METHODS = [f"method-{i:02d}" for i in range(16)]
 
 @pytest.fixture
 def drawn(monkeypatch):
-    """The figures the plotters hand to ``_save``, drawn (so text and legend boxes are laid out)."""
+    """The figures the plotters hand to ``save_png``, drawn (so text and legend boxes are laid out)."""
     figures = []
-    real = plots._save
+    real = plots.save_png
 
     def keep(fig, path):
         fig.canvas.draw()
         figures.append(fig)
         return path
 
-    monkeypatch.setattr(plots, "_save", keep)
+    monkeypatch.setattr(plots, "save_png", keep)
     yield figures
-    plots._save = real
+    plots.save_png = real
     import matplotlib.pyplot as plt
 
     plt.close("all")

@@ -166,23 +166,29 @@ def test_bench_deadline_refuses_still_images_in_one_line(capsys):
 
 
 def test_the_committed_deadline_curves_start_at_their_records_offline_scores():
-    """leaderboards/analysis/deadline.json (bench deadline over the store) agrees with the store it was drawn from:
-    each curve's latency-0 point is its record's own value; rescoring a record without redrawing fails here."""
+    """leaderboards/analysis/deadline*.json (bench deadline over the store, per task) agree with the store they
+    were drawn from: each curve's latency-0 point is its record's own value; rescoring a record without redrawing
+    fails here. So does early_action.json at 100 % of each sequence."""
     from bench.run.store import DEFAULT_STORE, Store
 
-    path = DEFAULT_STORE.parent / "analysis" / "deadline.json"
-    doc = json.loads(path.read_text())
+    analysis = DEFAULT_STORE.parent / "analysis"
     store = Store(DEFAULT_STORE)
-    assert doc["curves"]
-    for c in doc["curves"]:
-        rec = store.get(c["record"])
-        assert rec is not None, c["record"]
-        assert c["latencies_ms"][0] == 0
-        own = {m.name: m.value for m in rec.metrics}
-        for name, values in c["values"].items():
-            if name in own:
-                assert values[0] == pytest.approx(own[name], abs=1e-12), (c["record"], name)
-        assert c["offline"] == own[c["primary"]]
+    docs = sorted(analysis.glob("deadline*.json")) + sorted(analysis.glob("early_action.json"))
+    assert {p.name for p in docs} >= {"deadline.json", "deadline_tracking.json", "deadline_fusion.json",
+                                      "early_action.json"}
+    for path in docs:
+        doc = json.loads(path.read_text())
+        assert doc["curves"], path.name
+        for c in doc["curves"]:
+            rec = store.get(c["record"])
+            assert rec is not None, c["record"]
+            at = 0 if "latencies_ms" in c else len(c["fractions"]) - 1
+            assert (c["latencies_ms"][0] == 0) if "latencies_ms" in c else (c["fractions"][-1] == 1)
+            own = {m.name: m.value for m in rec.metrics}
+            for name, values in c["values"].items():
+                if name in own:
+                    assert values[at] == pytest.approx(own[name], abs=1e-12), (path.name, c["record"], name)
+            assert c["offline"] == own[c["primary"]]
 
 
 def test_started_frames_are_the_schedules_inputs():
