@@ -32,7 +32,7 @@ from bench.run.runner import prepared_episodes, rerunner
 from bench.run.store import Store
 from bench.tasks import task_impl
 from bench.tasks.streaming import (DEFAULT_LATENCIES_MS, LatencyModel, TooLate, expand_rows, frame_subset,
-                                   schedule, staleness_ms, started)
+                                   schedule, schedule_and_started, staleness_ms)
 
 __all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "row_label", "floor_record", "curve_axes",
            "json_clean", "plot_sets", "doc_name",
@@ -103,12 +103,14 @@ def streaming_values(record: RunRecord, store: Store, latencies_ms: Sequence[flo
                           "arrives before it, so no output is ever ready in time")
     values, stale = [], []
     for lat in latencies_ms:
-        used = {ep.id: schedule(ep.num_frames, ep.fps, lat) for ep in episodes}
         if task.streaming == "rerun":
-            seen = {ep.id: started(ep.num_frames, ep.fps, lat) for ep in episodes}
+            plans = {ep.id: schedule_and_started(ep.num_frames, ep.fps, lat) for ep in episodes}
+            used = {i: u for i, (u, _) in plans.items()}
+            seen = {i: f for i, (_, f) in plans.items()}
             outs = predict([frame_subset(ep, seen[ep.id]) for ep in episodes])
             rows = [expand_rows(p, seen[ep.id], ep.num_frames) for ep, p in zip(episodes, outs)]
         else:
+            used = {ep.id: schedule(ep.num_frames, ep.fps, lat) for ep in episodes}
             rows = [by_id[ep.id] for ep in episodes]
         try:
             preds = [task.stream(ep, p, used[ep.id]) for ep, p in zip(episodes, rows)]

@@ -271,6 +271,23 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
         return _execute(plan, store, seed, progress, latency, t_start)
 
 
+def _fold_model(plan: _Plan, pre: list[Episode] | None, train: Sequence[Episode], seed: int,
+                stage: Callable[[str], None] = lambda what: None) -> Method:
+    """One fold's model as a cell makes it: the zoo checkpoint loaded, else pre-trained on ``pre`` where there is
+    one and fitted on the fold's training side; ``stage`` hears what it is doing."""
+    model = plan.method_cls(plan.config, seed=seed)
+    if plan.zoo is not None:                 # a published checkpoint: no training at all
+        stage(f"loading {plan.zoo.checkpoint.name}")
+        model.load_zoo(plan.zoo.checkpoint)
+    elif pre is not None:
+        stage(f"pre-training on {len(plan.pretrain)} episodes of {plan.key.pretrain.dataset}")
+        model.pretrain(pre, plan.task)
+    if train and plan.zoo is None:
+        stage(f"training on {len(train)} episodes")
+        model.fit(plan.impl.prepare(train, seed), plan.task)
+    return model
+
+
 def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: LatencyProtocol,
              t_start: float) -> CellResult:
     impl, method_cls = plan.impl, plan.method_cls
@@ -287,16 +304,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
 
         for k, (train, test) in enumerate(plan.folds, start=1):
             # one model per fold: cross-validation never lets a model see its test subject
-            model = method_cls(plan.config, seed=seed)
-            if plan.zoo is not None:                 # a published checkpoint: no training at all
-                stage(k, f"loading {plan.zoo.checkpoint.name}")
-                model.load_zoo(plan.zoo.checkpoint)
-            elif pre is not None:
-                stage(k, f"pre-training on {len(plan.pretrain)} episodes of {plan.key.pretrain.dataset}")
-                model.pretrain(pre, plan.task)
-            if train and plan.zoo is None:
-                stage(k, f"training on {len(train)} episodes")
-                model.fit(impl.prepare(train, seed), plan.task)
+            model = _fold_model(plan, pre, train, seed, lambda what: stage(k, what))
             stage(k, f"predicting {len(test)} episodes")
             fold_eps = impl.prepare(test, seed)
             preds.extend(_predict(model, fold_eps, bar))
@@ -355,15 +363,21 @@ def _prepared_pretrain(plan: _Plan, seed: int) -> list[Episode] | None:
     return plan.impl.prepare(episodes, seed)
 
 
-def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
-    """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
+def _record_plan(record: RunRecord, data_root: str | Path | None, where: str) -> _Plan:
+    """The plan of a stored run; the dataset must be at the run's revision."""
     k = record.key
     plan = _plan(k.method, k.dataset, k.task, k.split, k.seed, k.limit, data_root, k.preset,
                  k.pretrain.spec if k.pretrain else None)
     if plan.key.dataset_revision != k.dataset_revision:
         raise ConfigError(f"{where}dataset {k.dataset} is at revision {plan.key.dataset_revision}, the run "
                           f"was made on {k.dataset_revision}; re-run the cell instead")
-    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, k.seed)]
+    return plan
+
+
+def _replan(record: RunRecord, data_root: str | Path | None, where: str) -> tuple[_Plan, list[Episode]]:
+    """The plan and prepared test episodes of a stored run; the dataset must be at the run's revision."""
+    plan = _record_plan(record, data_root, where)
+    return plan, [ep for _, test in plan.folds for ep in plan.impl.prepare(test, record.key.seed)]
 
 
 def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None) -> list[Episode]:
@@ -379,21 +393,16 @@ def rerunner(record: RunRecord, *, data_root: str | Path | None = None
     import json
 
     k = record.key
-    plan, _ = _replan(record, data_root, "")
+    plan = _record_plan(record, data_root, "")
+    probe = plan.method_cls(plan.config, seed=k.seed)
+    if json.loads(json.dumps(probe.config_dict())) != json.loads(json.dumps(record.config)):
+        raise ConfigError(f"{k.method} on {k.dataset}: the method's config changed since this run; re-run the "
+                          "cell first")
     pre = None if plan.zoo is not None else _prepared_pretrain(plan, k.seed)
     models: dict[str, Method] = {}
     episodes: list[Episode] = []
     for train, test in plan.folds:
-        model = plan.method_cls(plan.config, seed=k.seed)
-        if json.loads(json.dumps(model.config_dict())) != json.loads(json.dumps(record.config)):
-            raise ConfigError(f"{k.method} on {k.dataset}: the method's config changed since this run; re-run "
-                              "the cell first")
-        if plan.zoo is not None:
-            model.load_zoo(plan.zoo.checkpoint)
-        elif pre is not None:
-            model.pretrain(pre, plan.task)
-        if train and plan.zoo is None:
-            model.fit(plan.impl.prepare(train, k.seed), plan.task)
+        model = _fold_model(plan, pre, train, k.seed)
         fold_eps = plan.impl.prepare(test, k.seed)
         models.update((ep.id, model) for ep in fold_eps)
         episodes.extend(fold_eps)

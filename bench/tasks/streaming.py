@@ -39,7 +39,7 @@ import numpy as np
 
 from bench.core.errors import ConfigError
 
-__all__ = ["LatencyModel", "TooLate", "schedule", "started", "staleness_ms", "frame_subset", "expand_rows", "hold_rows",
+__all__ = ["LatencyModel", "TooLate", "schedule", "started", "schedule_and_started", "staleness_ms", "frame_subset", "expand_rows", "hold_rows",
            "DEFAULT_LATENCIES_MS", "DEFAULT_FRACTIONS"]
 
 # the deadline curve's grid (ms), 10 points: 0 (offline), about one to four frames at 30 fps, then up to a second
@@ -120,12 +120,8 @@ def _run(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fractio
     return rate, done
 
 
-def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
-    """``(n_frames,)`` int: for each frame, the frame whose output is the newest available at its arrival (-1:
-    no output yet). The method starts on frame 0 at its arrival; after finishing at ``f`` it starts on the newest
-    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc)."""
+def _used(n_frames: int, rate: Fraction, done: list[tuple[Fraction, int]]) -> np.ndarray:
     used = np.full(int(n_frames), -1, dtype=np.int64)
-    rate, done = _run(int(n_frames), fps, latency_ms)
     k, current = 0, -1                    # a pointer walks the outputs with the frames
     for i in range(int(n_frames)):
         t = Fraction(i) / rate
@@ -136,10 +132,24 @@ def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fra
     return used
 
 
+def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
+    """``(n_frames,)`` int: for each frame, the frame whose output is the newest available at its arrival (-1:
+    no output yet). The method starts on frame 0 at its arrival; after finishing at ``f`` it starts on the newest
+    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc)."""
+    return schedule_and_started(n_frames, fps, latency_ms)[0]
+
+
 def started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
     """The frames the method starts on, in order: what a stateful method sees (every frame at latency 0; the
     last ones may finish after the video and never be used)."""
-    return np.array([f for _, f in _run(int(n_frames), fps, latency_ms)[1]], dtype=np.int64)
+    return schedule_and_started(n_frames, fps, latency_ms)[1]
+
+
+def schedule_and_started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`schedule` and :func:`started` of one run, computed once (a re-run needs both)."""
+    rate, done = _run(int(n_frames), fps, latency_ms)
+    return _used(n_frames, rate, done), np.array([f for _, f in done], dtype=np.int64)
 
 
 def staleness_ms(used: np.ndarray, fps: float) -> float:
