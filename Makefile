@@ -23,7 +23,9 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	# torch first, from the CPU build: a bare "torch" requirement would pull a CUDA build of several GB.
 	$(PY) -m pip install -q torch==$(TORCH_VERSION)
-	$(PY) -m pip install -q -e '.[dev]'
+	# compat: the package's folder on sys.path through a plain .pth (the default's import hook costs every
+	# interpreter start about 13 ms)
+	$(PY) -m pip install -q -e '.[dev]' --config-settings editable_mode=compat
 	# trackeval declares opencv-python (clashes with headless) and a newer numpy pin: take it without deps.
 	$(PY) -m pip install -q tabulate && $(PY) -m pip install -q --no-deps trackeval==1.3.0
 	# mediapipe declares opencv-contrib-python, which would overwrite opencv-python-headless's cv2/: keep one OpenCV
@@ -50,16 +52,23 @@ demo: $(STAMP)
 	$(BENCH) leaderboard --store "$$scratch/store" --out "$$scratch/leaderboards" --print && \
 	$(BENCH) compare leaderboards/results "$$scratch/store" --check
 
+# byte-compiled first, as an installed package is: where PYTHONDONTWRITEBYTECODE is set, every interpreter the
+# tests and benchmarks start would otherwise compile the package again
+COMPILE := $(PY) -m compileall -q bench tests benchmarks >/dev/null
+
 test: $(STAMP)
+	$(COMPILE)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest
 
 test-slow: $(STAMP)
+	$(COMPILE)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -m slow
 
 # the benchmarks, one run, one process per file (no file's threads or heap slow the next): figures and provenance
 # to leaderboards/performance.json, then the README's Performance section regenerated from that file (a benchmark
 # below its floor fails the run, and the committed figures are left as they were)
 bench: $(STAMP)
+	@$(COMPILE)
 	@parts="$$(mktemp -d)"; trap 'rm -rf "$$parts"' EXIT; \
 	for f in benchmarks/test_*.py; do \
 		OPENBLAS_NUM_THREADS=1 $(PY) -m pytest "$$f" --benchmark-only -p no:cacheprovider -s \

@@ -136,7 +136,7 @@ def test_long_modules_say_why_they_are_one_module():
 
 # import name -> distribution, for the third-party packages the harness imports
 _DISTRIBUTIONS = {"numpy": "numpy", "pandas": "pandas", "rich": "rich", "matplotlib": "matplotlib", "scipy": "scipy",
-                  "orjson": "orjson",
+                  "orjson": "orjson", "msgspec": "msgspec",
                   "torch": "torch", "cv2": "opencv-python-headless", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support",
                   "ray": "ray", "mediapipe": "mediapipe", "lerobot": "lerobot"}
 

@@ -14,7 +14,6 @@ and where (file and line when there is one). The CLI prints ``str(error)`` on on
 
 from __future__ import annotations
 
-import difflib
 from os import PathLike
 from typing import Iterable
 
@@ -77,5 +76,7 @@ def did_you_mean(name: str, known: Iterable[str]) -> str:
     >>> did_you_mean("smoek", ["default", "smoke", "full"])
     "; did you mean 'smoke'?"
     """
+    import difflib
+
     close = difflib.get_close_matches(name, list(known), n=3, cutoff=0.5)
     return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""

@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import os
 import stat
-import zipfile
 from pathlib import Path
 from typing import Any, Callable
 
@@ -176,6 +175,7 @@ def npz_from_bytes(raw: bytes, path: str | os.PathLike[str], *, limit: int | Non
                    error: ErrorFactory | None = None) -> dict[str, np.ndarray]:
     """:func:`load_npz` of bytes already read (``path`` names them in errors)."""
     import io
+    import zipfile
 
     p, err = Path(path), error or file_error()
     cap = LIMITS["npz"] if limit is None else limit

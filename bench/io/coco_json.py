@@ -2,8 +2,11 @@
 :mod:`bench.metrics.coco`.
 
 Every malformed input is a :class:`bench.core.errors.DatasetError` naming the file (and the line for invalid JSON), the
-annotation (index and id) and what was expected. The fast path converts whole columns at once; only when that
-fails is the file walked again to find the first bad entry, so valid files pay for no per-entry checks in Python.
+annotation (index and id) and what was expected. Columns are converted whole; only when that fails is the file
+walked again to find the first bad entry, so valid files pay for no per-entry checks in Python. The file loaders
+first try :mod:`bench.io.coco_fast` (a typed decode of the bytes straight to arrays, keys the harness does not
+use skipped); it declines whatever it cannot read exactly as the dict path would, and the dict path then reads
+the file (tests/io/test_coco_fast.py checks the two give the same arrays or the same error).
 
 What is read as pycocotools reads it:
 
@@ -25,7 +28,7 @@ from __future__ import annotations
 import json
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -130,11 +133,7 @@ def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -
     if not _is_number(cat_id, True):
         raise DatasetError(f"categories[0].id: expected an integer, found {_short(cat_id)}", path=p)
     images = data["images"]
-    image_ids = _numbers(_column(images, "id", "image", p), None, integer=True, key="id", what="image",
-                         records=images, path=p)
-    if len(np.unique(image_ids)) != len(image_ids):
-        raise DatasetError("an image id is listed twice in 'images'; expected unique image ids", path=p)
-
+    image_ids = _image_ids(_column(images, "id", "image", p), images, p)
     anns_all = data["annotations"]
     cat_col = _column(anns_all, "category_id", "annotation", p)
     anns = [a for a, c in zip(anns_all, cat_col) if c == cat_id]  # pycocotools evaluates catIds only
@@ -147,8 +146,23 @@ def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -
     else:
         raise DatasetError("cannot tell the number of keypoints K: categories[0] has no 'keypoints' names and "
                            "the first annotation has no list of 3 x K numbers", path=p)
-
     cols = {key: _column(anns, key, "annotation", p) for key in _GT_KEYS}
+    # area is optional: use_area=False scores sets without it (the metric refuses NaN areas otherwise).
+    cols["area"] = [a.get("area", float("nan")) for a in anns]
+    return _gt_arrays(image_ids, cols, anns, k, note, cat_id, p)
+
+
+def _image_ids(image_col: list[Any], images: list[Any], p: Path) -> np.ndarray:
+    image_ids = _numbers(image_col, None, integer=True, key="id", what="image", records=images, path=p)
+    ordered = np.sort(image_ids)
+    if (ordered[1:] == ordered[:-1]).any():
+        raise DatasetError("an image id is listed twice in 'images'; expected unique image ids", path=p)
+    return image_ids
+
+
+def _gt_arrays(image_ids: np.ndarray, cols: dict[str, Any], anns: list[Any], k: int, note: str, cat_id: int,
+               p: Path) -> CocoKeypointGT:
+    """The checked arrays of the GT columns (``cols["keypoints"]`` a list of lists, or the fast path's array)."""
     ann_id = _numbers(cols["id"], None, integer=True, key="id", what="annotation", records=anns, path=p)
     uniq, first, counts = np.unique(ann_id, return_index=True, return_counts=True)
     if (counts > 1).any():    # pycocotools keys annotations by id: duplicates silently change what is scored
@@ -158,17 +172,18 @@ def parse_coco_keypoints_gt(data: Any, path: str | PathLike[str] = "<memory>") -
                            "expected unique annotation ids", path=p)
     image_id = _numbers(cols["image_id"], None, integer=True, key="image_id", what="annotation", records=anns,
                         path=p)
-    kp = _numbers(cols["keypoints"], 3 * k, integer=False, key="keypoints", what="annotation", records=anns,
-                  path=p, length_note=note).astype(np.float64)
+    kp = cols["keypoints"]
+    if not isinstance(kp, np.ndarray):
+        kp = _numbers(kp, 3 * k, integer=False, key="keypoints", what="annotation", records=anns, path=p,
+                      length_note=note)
+    kp = kp.astype(np.float64)
     bbox = _numbers(cols["bbox"], 4, integer=False, key="bbox", what="annotation", records=anns,
                     path=p).astype(np.float64)
     num_kp = _numbers(cols["num_keypoints"], None, integer=True, key="num_keypoints", what="annotation",
                       records=anns, path=p)
     iscrowd = _numbers(cols["iscrowd"], None, integer=True, key="iscrowd", what="annotation", records=anns,
                        path=p)
-    # area is optional: use_area=False scores sets without it (the metric refuses NaN areas otherwise).
-    area_col = [a.get("area", float("nan")) for a in anns]
-    area = _numbers(area_col, None, integer=False, key="area", what="annotation", records=anns,
+    area = _numbers(cols["area"], None, integer=False, key="area", what="annotation", records=anns,
                     path=p).astype(np.float64)
 
     kp = kp.reshape(len(anns), k, 3)
@@ -192,33 +207,45 @@ def parse_coco_keypoint_results(data: Any, gt: CocoKeypointGT,
     if not isinstance(data, list):
         hint = " (is this a ground-truth file?)" if isinstance(data, dict) and "annotations" in data else ""
         raise DatasetError(f"expected a JSON list of detections, found a JSON {type(data).__name__}{hint}", path=p)
-    k = gt.num_joints
     cols = {key: _column(data, key, "detection", p) for key in _RES_KEYS}
-    image_id = _numbers(cols["image_id"], None, integer=True, key="image_id", what="detection", records=data,
-                        path=p)
+    in_cat = [c == gt.category_id for c in cols["category_id"]]
+    records = [r for r, c in zip(data, in_cat) if c]
+    first = data[0] if data else {}
+    boxes = (lambda: _column(records, "bbox", "detection", p)) if first.get("bbox") not in (None, []) else None
+    return _detections(cols["image_id"], data, in_cat, records, [v for v, c in zip(cols["keypoints"], in_cat) if c],
+                       [v for v, c in zip(cols["score"], in_cat) if c], boxes, "segmentation" in first, gt, p)
+
+
+def _detections(image_col: list[Any], data: list[Any], in_cat: list[bool], records: list[Any], kp: Any,
+                score_col: list[Any], boxes: Callable[[], list[Any]] | None, first_has_mask: bool,
+                gt: CocoKeypointGT, p: Path) -> CocoKeypointDetections:
+    """The checked arrays of the detection columns: ``image_col`` of every detection, the rest of those in the GT's
+    category (``records``); ``kp`` a list of lists or the fast path's array; ``boxes`` their bbox column, None
+    when the first detection has no bbox."""
+    k = gt.num_joints
+    image_id = _numbers(image_col, None, integer=True, key="image_id", what="detection", records=data, path=p)
     unknown = ~np.isin(image_id, gt.image_ids)
     if unknown.any():
         i = int(np.flatnonzero(unknown)[0])
         raise DatasetError(f"detection {i}: image_id {image_id[i]} is not an image of the ground truth "
                            f"({int(unknown.sum())} detections are on unknown images)", path=p)
-    cat = np.array([c == gt.category_id for c in cols["category_id"]], dtype=bool)
-    records = [r for r, c in zip(data, cat) if c]
-    kp = _numbers([v for v, c in zip(cols["keypoints"], cat) if c], 3 * k, integer=False, key="keypoints",
-                  what="detection", records=records, path=p, length_note=f" (3 x {k} keypoints of the GT)")
-    score = _numbers([v for v, c in zip(cols["score"], cat) if c], None, integer=False, key="score",
-                     what="detection", records=records, path=p).astype(np.float64)
+    cat = np.array(in_cat, dtype=bool)
+    if not isinstance(kp, np.ndarray):
+        kp = _numbers(kp, 3 * k, integer=False, key="keypoints", what="detection", records=records, path=p,
+                      length_note=f" (3 x {k} keypoints of the GT)")
+    score = _numbers(score_col, None, integer=False, key="score", what="detection", records=records,
+                     path=p).astype(np.float64)
     if not np.isfinite(score).all():
         i = int(np.flatnonzero(~np.isfinite(score))[0])
         raise DatasetError(f"{_where('detection', i, records)}: score expected a finite number, found {score[i]}",
                            path=p)
     area = None
-    first = data[0] if data else {}
-    if first.get("bbox") not in (None, []):
+    if boxes is not None:
         # loadRes takes its bbox branch for every result when the first one has a bbox: area = w * h.
-        boxes = _numbers(_column(records, "bbox", "detection", p), 4, integer=False, key="bbox", what="detection",
-                         records=records, path=p).astype(np.float64)
-        area = boxes[:, 2] * boxes[:, 3] if len(records) else np.zeros(0)
-    elif "segmentation" in first:
+        box = _numbers(boxes(), 4, integer=False, key="bbox", what="detection", records=records,
+                       path=p).astype(np.float64)
+        area = box[:, 2] * box[:, 3] if len(records) else np.zeros(0)
+    elif first_has_mask:
         raise DatasetError("the first detection has 'segmentation' but no 'bbox': pycocotools would then take "
                            "every detection's area from its mask, which this reader does not decode; drop "
                            "'segmentation' or add 'bbox'", path=p)
@@ -226,11 +253,56 @@ def parse_coco_keypoint_results(data: Any, gt: CocoKeypointGT,
                                   score=score, area=area)
 
 
+def _fast_gt(raw: bytes, p: Path) -> CocoKeypointGT | None:
+    from bench.io import coco_fast
+
+    cols = coco_fast.gt_columns(raw)
+    if cols is None:
+        return None
+    cat = cols["category"]
+    try:
+        image_ids = _image_ids(cols["image_ids"], [], p)
+        return _gt_arrays(image_ids, cols, cols["records"], len(cat["keypoints"]), "", cat["id"], p)
+    except DatasetError:
+        return None       # the dict path names what is wrong
+
+
+def _fast_results(decoded: Any, gt: CocoKeypointGT, p: Path) -> CocoKeypointDetections | None:
+    from bench.io import coco_fast
+
+    cols = None if decoded is None else coco_fast.result_columns(decoded, gt.category_id, gt.num_joints)
+    if cols is None:
+        return None
+    try:
+        boxes = cols["bbox"]
+        return _detections(cols["image_id"], [], cols["in_category"], cols["records"], cols["keypoints"],
+                           cols["score"], None if boxes is None else (lambda: boxes), False, gt, p)
+    except DatasetError:
+        return None
+
+
 def load_coco_keypoints_gt(path: str | PathLike[str]) -> CocoKeypointGT:
     """Read a COCO keypoint ground-truth json (``person_keypoints_val2017.json`` layout)."""
-    return parse_coco_keypoints_gt(read_json(path), path)
+    from bench.core import safe_io
+
+    raw = safe_io.read_bytes(path, kind="json")
+    fast = _fast_gt(raw, Path(path))
+    return fast if fast is not None else parse_coco_keypoints_gt(safe_io.parse_json(raw, path), path)
 
 
 def load_coco_keypoint_results(path: str | PathLike[str], gt: CocoKeypointGT) -> CocoKeypointDetections:
     """Read a COCO keypoint results json (a list of ``{image_id, category_id, keypoints, score}``) for ``gt``."""
-    return parse_coco_keypoint_results(read_json(path), gt, path)
+    from bench.core import safe_io
+
+    from bench.io import coco_fast
+
+    raw = safe_io.read_bytes(path, kind="json")
+    return _results_of(raw, coco_fast.decoded_results(raw), gt, path)
+
+
+def _results_of(raw: bytes, decoded: Any, gt: CocoKeypointGT, path: str | PathLike[str]) -> CocoKeypointDetections:
+    from bench.core import safe_io
+
+    fast = _fast_results(decoded, gt, Path(path))
+    return fast if fast is not None else parse_coco_keypoint_results(safe_io.parse_json(raw, path), gt, path)
+

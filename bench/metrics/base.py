@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from bench.core.errors import MetricError
-from bench.core.types import Direction, MetricSpec
+
+if TYPE_CHECKING:      # bench.core.types costs a command that only scores files about 13 ms to import
+    from bench.core.types import Direction, MetricSpec
 
 __all__ = ["Metric", "check_same_shape"]
 
@@ -26,6 +28,8 @@ class Metric:
 
     @property
     def spec(self) -> MetricSpec:
+        from bench.core.types import MetricSpec
+
         return MetricSpec(self.name, self.direction, self.unit, self.description)
 
 

@@ -102,7 +102,10 @@ class CocoKeypointGT:
     category_id: int = 1
 
     def __post_init__(self) -> None:
-        ids = np.unique(_int_array(self.image_ids, "image_ids"))
+        ids = np.sort(_int_array(self.image_ids, "image_ids"))
+        first = np.ones(len(ids), dtype=bool)
+        np.not_equal(ids[1:], ids[:-1], out=first[1:])
+        ids = ids[first]                                # np.unique's result, without its import of numpy.ma
         object.__setattr__(self, "image_ids", ids)
         kp = _float_array(self.keypoints, "keypoints", (None, None, 3))
         n = kp.shape[0]
@@ -157,11 +160,17 @@ class CocoKeypointDetections:
                               "scores order detections and must be finite")
         object.__setattr__(self, "score", score)
         if self.area is None:
-            fin = np.isfinite(xy)
-            lo = np.where(fin, xy, np.inf).min(axis=1, initial=np.inf)    # (M, 2)
-            hi = np.where(fin, xy, -np.inf).max(axis=1, initial=-np.inf)
+            # per coordinate as (2, M, K) rows: reductions along the contiguous last axis
+            rows = np.ascontiguousarray(np.moveaxis(xy, -1, 0))
+            fin = np.isfinite(rows)
+            if fin.all():
+                lo = rows.min(axis=2, initial=np.inf)                          # (2, M)
+                hi = rows.max(axis=2, initial=-np.inf)
+            else:
+                lo = np.where(fin, rows, np.inf).min(axis=2, initial=np.inf)
+                hi = np.where(fin, rows, -np.inf).max(axis=2, initial=-np.inf)
             ext = hi - lo
-            area = np.where(np.isfinite(ext).all(axis=1), ext[:, 0] * ext[:, 1], 0.0)
+            area = np.where(np.isfinite(ext).all(axis=0), ext[0] * ext[1], 0.0)
         else:
             area = _float_array(self.area, "detection area", (m,))
         object.__setattr__(self, "area", area)

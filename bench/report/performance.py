@@ -43,7 +43,7 @@ SECTIONS = {
     "harness": "The harness itself",
     "other": "Other",
 }
-_PACKAGES = ("numpy", "torch", "scipy", "orjson", "pycocotools", "faster-coco-eval", "mediapipe")
+_PACKAGES = ("numpy", "torch", "scipy", "orjson", "msgspec", "pycocotools", "faster-coco-eval", "mediapipe")
 
 
 def write_run(path: str | os.PathLike, figures: dict[str, dict], tables: dict[str, dict], *,
