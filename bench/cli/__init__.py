@@ -1,7 +1,8 @@
 """The `bench` command: a thin front over the Python API.
 
     bench ls datasets|methods|metrics|tasks
-    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--pretrain-on D[:S]] [--store DIR] [--force]
+    bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--pretrain-on D[:S]]
+              [--stream measured|fixed:MS|scaled:K] [--store DIR] [--force]
     bench train METHOD DATASET [--split S] [--preset zoo] [--seed N] [--steps N] [--device cpu|cuda] [--out DIR]
     bench suite NAME [--store DIR] [--force]
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]

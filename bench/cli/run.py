@@ -53,7 +53,8 @@ def _run_one(cell, args, console) -> int:
     as_json = getattr(args, "json", False)
     result = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                       limit=cell.limit, store=args.store, force=args.force, data_root=getattr(args, "data_root", None),
-                      progress=console.is_terminal and not as_json, preset=cell.preset, pretrain=cell.pretrain)
+                      progress=console.is_terminal and not as_json, preset=cell.preset, pretrain=cell.pretrain,
+                      stream=cell.stream)
     if as_json:
         import json
 
@@ -66,6 +67,10 @@ def _run_one(cell, args, console) -> int:
     title = f"{k.method} on {k.dataset} ({k.task}, split {k.split}, seed {k.seed})"
     if k.pretrain:
         title += f", pre-trained on {k.pretrain.dataset}"
+    streaming = (result.record.extras or {}).get("streaming") if k.stream else None
+    if streaming:
+        title += (f", streamed at {streaming['latency_ms']:.3g} ms per step ({k.stream}; outputs "
+                  f"{streaming['staleness_ms']:.3g} ms old on average)")
     if result.skipped:
         console.print(f"[dim]skipped {escape(title)}: the store already holds this cell ({escape(str(result.path))}); "
                       f"--force runs it again[/dim]", soft_wrap=True)
@@ -79,7 +84,7 @@ def _cmd_run(args) -> int:
     from bench.run.runner import Cell
 
     cell = Cell(method=args.method, dataset=args.dataset, task=args.task, split=args.split, seed=args.seed,
-                limit=args.limit, preset=args.preset, pretrain=args.pretrain_on)
+                limit=args.limit, preset=args.preset, pretrain=args.pretrain_on, stream=args.stream)
     return _run_one(cell, args, new_console())
 
 
@@ -188,6 +193,10 @@ def add_parsers(sub) -> None:
     run.add_argument("--pretrain-on", default=None, metavar="DATASET[:SPLIT]",
                      help="learn from this dataset first (every episode, or the training side of SPLIT), retargeted "
                           "to the tested layout; the tested split's training folds then fine-tune, where it has any")
+    run.add_argument("--stream", default=None, metavar="MODEL",
+                     help="the streaming cell: the offline cell's outputs as they would arrive with a per-step time "
+                          "of MODEL (measured: the cell's own median step time; fixed:MS; scaled:K, measured x K), "
+                          "scored at every ground-truth frame with the newest output ready by then")
     run.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
     store_opts(run)
     json_flag(run)

@@ -260,8 +260,8 @@ _KEY_TEXT = ("task", "dataset", "dataset_revision", "split", "method", "method_v
 class CellKey:
     """What identifies a cell's result: a record is reused only when its key equals the planned one.
 
-    Stored in the record as :meth:`as_dict` (``preset``, ``pretrain`` and ``checkpoint`` only when set) and read back with
-    :meth:`from_dict`, so nothing downstream parses a mapping back into arguments.
+    Stored in the record as :meth:`as_dict` (``preset``, ``pretrain``, ``checkpoint`` and ``stream`` only when set)
+    and read back with :meth:`from_dict`, so nothing downstream parses a mapping back into arguments.
     """
 
     task: str
@@ -278,6 +278,7 @@ class CellKey:
     preset: str | None = None                 # a named config preset (--preset)
     pretrain: PretrainKey | None = None       # --pretrain-on
     checkpoint: str | None = None             # --preset zoo: sha256 of the zoo checkpoint the cell loads
+    stream: str | None = None                 # --stream MODEL: the latency model of a streaming cell
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {f: getattr(self, f) for f in (*_KEY_TEXT, "seed", "limit")}
@@ -289,6 +290,8 @@ class CellKey:
                                "synthetic": p.synthetic}
         if self.checkpoint:
             out["checkpoint"] = self.checkpoint
+        if self.stream:
+            out["stream"] = self.stream
         return out
 
     @classmethod
@@ -298,7 +301,7 @@ class CellKey:
             if not ok:
                 raise ValueError(f"key.{field}: expected {expected}, found {raw.get(field)!r:.60}")
 
-        extra = sorted(set(raw) - {*_KEY_TEXT, "seed", "limit", "preset", "pretrain", "checkpoint"})
+        extra = sorted(set(raw) - {*_KEY_TEXT, "seed", "limit", "preset", "pretrain", "checkpoint", "stream"})
         if extra:
             raise ValueError(f"key: unexpected field {extra[0]!r}")
         for f in _KEY_TEXT:
@@ -308,6 +311,7 @@ class CellKey:
             need((f == "limit" and v is None) or (isinstance(v, int) and not isinstance(v, bool)), f, "an integer")
         need(raw.get("preset") is None or isinstance(raw["preset"], str), "preset", "a string")
         need(raw.get("checkpoint") is None or isinstance(raw["checkpoint"], str), "checkpoint", "a string")
+        need(raw.get("stream") is None or isinstance(raw["stream"], str), "stream", "a string")
         pre = raw.get("pretrain")
         pretrain = None
         if pre is not None:
@@ -319,7 +323,8 @@ class CellKey:
                                    bool(pre["synthetic"]))
         return cls(**{f: raw[f] for f in _KEY_TEXT}, seed=int(raw["seed"]),  # type: ignore[arg-type]
                    limit=raw.get("limit"), preset=raw.get("preset") or None, pretrain=pretrain,  # type: ignore[arg-type]
-                   checkpoint=raw.get("checkpoint") or None)  # type: ignore[arg-type]
+                   checkpoint=raw.get("checkpoint") or None,  # type: ignore[arg-type]
+                   stream=raw.get("stream") or None)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True, slots=True)

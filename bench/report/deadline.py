@@ -28,11 +28,11 @@ import numpy as np
 from bench.core.errors import ConfigError
 from bench.core.types import RunRecord
 from bench.report.ranking import FLOORS
-from bench.run.runner import prepared_episodes, rerunner
 from bench.run.store import Store
+from bench.run.runner import streamer
+from bench.run.streaming import measured_ms
 from bench.tasks import task_impl
-from bench.tasks.streaming import (DEFAULT_LATENCIES_MS, LatencyModel, TooLate, expand_rows, frame_subset,
-                                   schedule, schedule_and_started, staleness_ms)
+from bench.tasks.streaming import DEFAULT_LATENCIES_MS, LatencyModel, TooLate
 
 __all__ = ["DeadlineCurve", "deadline_curve", "streaming_values", "row_label", "floor_record", "curve_axes",
            "json_clean", "plot_sets", "doc_name",
@@ -78,55 +78,19 @@ def streaming_values(record: RunRecord, store: Store, latencies_ms: Sequence[flo
     """The task's values (no CIs) of ``record``'s outputs streamed at each latency, and the mean staleness of the
     outputs used; the episodes the task streams (not robustness copies). A per-frame task streams the
     stored predictions; a stateful one re-runs the method (trained again, or its zoo checkpoint) on the frames it
-    would have started on at each latency."""
-    k = record.key
-    task = task_impl(k.task)
-    if task.streaming is None:
-        raise ConfigError(f"streaming evaluation of the {k.task} task is not implemented yet (keypoints2d and "
-                          "fusion are streamed from stored predictions, tracking by re-running its methods)")
-    if task.streaming == "rerun":
-        episodes, predict = rerunner(record, data_root=data_root)
-        episodes = [ep for ep in episodes if task.streamed(ep)]
-    else:
-        episodes = [ep for ep in prepared_episodes(record, data_root=data_root) if task.streamed(ep)]
-        by_id = {p.episode_id: p for p in store.load_predictions(record)}
-        missing = [ep.id for ep in episodes if ep.id not in by_id]
-        if missing:
-            raise ConfigError(f"{record.key.task} record {k.method} on {k.dataset}: no stored prediction for "
-                              f"episode {missing[0]!r}")
-    stills = [ep.id for ep in episodes if not ep.fps or ep.fps <= 0]
-    if stills:
-        raise ConfigError(f"{k.dataset} is a set of still images (episode {stills[0]!r} has no frame rate): a "
-                          "deadline curve needs video")
-    if all(ep.num_frames < 2 for ep in episodes):
-        raise ConfigError(f"every {k.dataset} video of this cell has a single frame (the labelled one): nothing "
-                          "arrives before it, so no output is ever ready in time")
+    would have started on at each latency (:func:`bench.run.runner.streamer`)."""
+    stream = streamer(record, store, data_root=data_root)
     values, stale = [], []
     for lat in latencies_ms:
-        if task.streaming == "rerun":
-            plans = {ep.id: schedule_and_started(ep.num_frames, ep.fps, lat) for ep in episodes}
-            used = {i: u for i, (u, _) in plans.items()}
-            seen = {i: f for i, (_, f) in plans.items()}
-            outs = predict([frame_subset(ep, seen[ep.id]) for ep in episodes])
-            rows = [expand_rows(p, seen[ep.id], ep.num_frames) for ep, p in zip(episodes, outs)]
-        else:
-            used = {ep.id: schedule(ep.num_frames, ep.fps, lat) for ep in episodes}
-            rows = [by_id[ep.id] for ep in episodes]
         try:
-            preds = [task.stream(ep, p, used[ep.id]) for ep, p in zip(episodes, rows)]
-        except TooLate:                                 # no point on the curve at this compute time
+            preds, age = stream.at(lat)
+        except TooLate as exc:                          # no point on the curve at this compute time
             values.append({})
+            age = exc.staleness_ms
         else:
-            values.append(task.values(episodes, preds))
-        ages = [staleness_ms(used[ep.id], ep.fps) for ep in episodes]
-        ages = [a for a in ages if np.isfinite(a)]
-        stale.append(float(np.mean(ages)) if ages else float("nan"))
+            values.append(stream.task.values(stream.episodes, preds))
+        stale.append(age)
     return values, stale
-
-
-def _measured(record: RunRecord) -> float | None:
-    v = getattr(record.latency, "p50_ms", None)
-    return float(v) if isinstance(v, (int, float)) and np.isfinite(v) and v >= 0 else None
 
 
 def floor_record(record: RunRecord, store: Store) -> RunRecord | None:
@@ -153,7 +117,7 @@ def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float
         raise ConfigError(f"latencies: expected increasing distinct numbers >= 0 (ms), got {list(latencies_ms)}")
     k = rec.key
     primary = task_impl(k.task).spec.primary
-    measured = _measured(rec)
+    measured = measured_ms(rec)
     model_ms = None if model.kind != "fixed" and measured is None else model.resolve(measured)
     grid = lats + ((model_ms,) if model_ms is not None else ())
     vals, stale = streaming_values(rec, store, grid, data_root=data_root)
@@ -164,7 +128,7 @@ def deadline_curve(record_path: Path, store: Store, latencies_ms: Sequence[float
     floor_rec = floor_record(rec, store)
     floor_value = below = None
     if floor_rec is not None:
-        f_ms = _measured(floor_rec) or 0.0
+        f_ms = measured_ms(floor_rec) or 0.0
         floor_value = streaming_values(floor_rec, store, (f_ms,), data_root=data_root)[0][0].get(primary)
         if floor_value is not None:
             higher = next(m.direction for m in task_impl(k.task).spec.metrics if m.name == primary) == "higher"

@@ -2,7 +2,10 @@
 
 ``build(store, out_dir)`` writes ``README.md`` (one table per (task, dataset), ranked by the task's primary
 metric, then the papers' reported numbers per task), one CSV per table, plots (``plots/*.png``) and a static
-``index.html``. Nothing here reads the clock.
+``index.html``. Nothing here reads the clock. Streaming cells (``bench run --stream``) get tables of their own.
+
+Kept as one module: the tables, their CSVs and the page are one pass over the same ranked rows; ranking, claims,
+plots, text formatting and the HTML page already live in their own modules.
 """
 
 from __future__ import annotations
@@ -42,14 +45,17 @@ class Table:
     brief_columns: tuple[str, ...]         # what a terminal shows (``--print``): the task's declared metrics, the
     brief: tuple[tuple[str, ...], ...]     # CI of the first (primary) only, no per-category columns, no record
     split: str = ""                        # the split protocol every row was tested on ("" for the complexity table)
+    stream: str = ""                       # the latency model of streaming cells (bench run --stream), else ""
 
     @property
     def slug(self) -> str:
-        return f"{self.task}__{self.dataset.replace(' ', '-')}" + (f"__{self.split}" if self.split else "")
+        return (f"{self.task}__{self.dataset.replace(' ', '-')}" + (f"__{self.split}" if self.split else "")
+                + (f"__stream-{self.stream.replace(':', '-')}" if self.stream else ""))
 
     @property
     def title(self) -> str:
-        return f"{self.task} on {self.dataset}" + (f", split {self.split}" if self.split else "")
+        return (f"{self.task} on {self.dataset}" + (f", split {self.split}" if self.split else "")
+                + (f", streamed ({self.stream} per-step time)" if self.stream else ""))
 
 
 def _variant(method: str, preset: str, pretrain: str, split: str = "", default_split: str = "") -> str:
@@ -75,6 +81,11 @@ class _Row:
     seeded: bool
 
 
+STREAM_NOTE = ("streamed: each cell's outputs as they arrive with that per-step time (its record's "
+               "extras.streaming: the time used, the outputs' mean age), scored at every ground-truth frame with "
+               "the newest output ready by then (bench run --stream; README, streaming evaluation)")
+
+
 def tables(store: Store, out_dir: Path) -> list[Table]:
     """One table per (task, dataset, split protocol) in the store; each row is a method variant over its seeds,
     ranked by the task's primary metric with paired tests (bench.report.ranking)."""
@@ -86,13 +97,13 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
         k = r.key
         variant = (k.method, k.preset or "", k.pretrain.dataset if k.pretrain else "", k.pretrain.split if
                    k.pretrain else "", _reads_ground_truth(k.method, r.config), k.limit or 0)
-        groups.setdefault((k.task, k.dataset, k.split), {}).setdefault(variant, []).append((rel, r))
+        groups.setdefault((k.task, k.dataset, k.split, k.stream or ""), {}).setdefault(variant, []).append((rel, r))
     out = []
-    for (task, dataset, split) in sorted(groups):
+    for (task, dataset, split, stream) in sorted(groups):
         spec = TASKS[task]
         rows: list[_Row] = []
         names: set[str] = set()
-        for (method, preset, pretrain, _, oracle, limit), members in sorted(groups[(task, dataset, split)].items()):
+        for (method, preset, pretrain, _, oracle, limit), members in sorted(groups[(task, dataset, split, stream)].items()):
             members.sort(key=lambda m: m[1].key.seed)
             label = (_variant(method, preset, pretrain) + (" (oracle input)" if oracle else "")
                      + (f" (first {limit} episodes per fold)" if limit else ""))   # a --limit run is its own row
@@ -175,9 +186,9 @@ def tables(store: Store, out_dir: Path) -> list[Table]:
                 )) + "\n")
         protocols = sorted({latency_protocol(rec.latency) for r in rows for _, rec in r.records if rec.latency})
         notes = (rank_note(names_, ranked, labels, tests, primary, unit_name),
-                 *(f"latency: {p}" for p in protocols))
+                 *(f"latency: {p}" for p in protocols), stream and STREAM_NOTE)
         out.append(Table(task, dataset, columns, tuple(body), csv_buf.getvalue(), tuple(n for n in notes if n),
-                         brief_columns, tuple(brief), split))
+                         brief_columns, tuple(brief), split, stream))
     for task in TASKS:                       # the sections a task asks for beside its tables
         section = task_impl(task).complexity
         cx = None if section is None else _complexity_table(store, out_dir, task, section)
@@ -370,6 +381,7 @@ def build(store: Store, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     tabs = tables(store, out_dir)
     df = store.frame()
+    df = df[df["stream"] == ""]      # the plots show offline scores; streaming has its deadline curves
     if not df.empty:   # plots name each run as the tables do
         df["method"] = [_variant(m, p, pre, sp, TASKS[t].default_split)
                         for m, p, pre, sp, t in zip(df["method"], df["preset"], df["pretrain"], df["split"], df["task"])]

@@ -50,7 +50,8 @@ from bench.core.files import atomic_write_bytes
 from bench.core.paths import LEADERBOARDS
 from bench.core.types import MetricValue, RunRecord
 from bench.report.compare import EXACT_RTOL, IDENTITY_FIELDS, TRAINED_ATOL, TRAINED_RTOL, metric_tolerance
-from bench.run.store import Store, cell_stem
+from bench.run.store import Store, cell_stem, stream_suffix
+from bench.tasks.streaming import LatencyModel
 
 if TYPE_CHECKING:
     from bench.run.runner import Cell
@@ -231,7 +232,8 @@ def suite_stems(cells: Iterable[Cell]) -> list[str]:
         task = resolve_task(method_cls, c.task, dataset_cls)
         split = c.split or dataset_cls().resolve_split(None, get_task(task).default_split)
         stems.append(cell_stem(task, c.dataset, split, method_cls.name, c.seed, preset=c.preset, limit=c.limit,
-                               pretrain=c.pretrain))
+                               pretrain=c.pretrain)
+                     + (stream_suffix(LatencyModel.parse(c.stream).label) if c.stream else ""))
     return stems
 
 

@@ -90,7 +90,7 @@ def _run_one(cell: Cell, store_root: str, force: bool, data_root: str | None) ->
     try:
         res = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                        limit=cell.limit, store=store, force=force, data_root=data_root, preset=cell.preset,
-                       pretrain=cell.pretrain)
+                       pretrain=cell.pretrain, stream=cell.stream)
     except BenchError as exc:
         return CellOutcome(cell, "failed", None, f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # a method bug: record it with its traceback and let the grid go on

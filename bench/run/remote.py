@@ -162,7 +162,7 @@ def run_remote(cell: Any, data: DataSource, pretrain: DataSource | None = None) 
         try:
             res = run_cell(cell.method, cell.dataset, task=cell.task, split=cell.split, seed=cell.seed,
                            limit=cell.limit, store=store, force=True, data_root=root, preset=cell.preset,
-                           pretrain=cell.pretrain)
+                           pretrain=cell.pretrain, stream=cell.stream)
         finally:
             os.environ.clear()
             os.environ.update(env)

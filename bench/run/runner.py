@@ -23,14 +23,14 @@ from bench.methods.registry import methods
 from bench.run.plugins import load_plugins
 from bench.core.progress import progress_bar
 from bench.datasets.registry import datasets
-from bench.run.store import SCHEMA_VERSION, Store, cell_stem
+from bench.run.store import SCHEMA_VERSION, Store, cell_stem, stream_suffix
 from bench.run.zoo import ZOO_PRESET, ZooEntry
 from bench.tasks import get_task, task_impl
 from bench.tasks.base import RESAMPLE_SEED
 from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
 
 __all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "rerunner", "run_cell", "rescore",
-           "resolve_task"]
+           "resolve_task", "streamer"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +45,7 @@ class Cell:
     limit: int | None = None     # first K test episodes only (smoke runs); part of the key
     preset: str | None = None    # a named config preset of the method, e.g. "full" (the paper's sizes)
     pretrain: str | None = None  # "DATASET" or "DATASET:SPLIT": learn from it before the cell's own folds
+    stream: str | None = None    # a latency model ("measured", "fixed:MS", "scaled:K"): the streaming cell
 
 
 @dataclass(frozen=True, slots=True)
@@ -246,14 +247,33 @@ def planned(cell: Cell, data_root: str | Path | None = None) -> tuple[str, CellK
     is read from and whether that set is simulated (the Ray driver plans every cell before submitting)."""
     plan = _plan(cell.method, cell.dataset, cell.task, cell.split, cell.seed, cell.limit, data_root, cell.preset,
                  cell.pretrain)
+    if cell.stream is not None:
+        stem, key = _stream_key(plan, cell.stream)
+        return stem, key, Path(plan.dataset.root), bool(plan.dataset.synthetic)
     return plan.stem, plan.key, Path(plan.dataset.root), bool(plan.dataset.synthetic)
+
+
+def _stream_key(plan: _Plan, stream: str) -> tuple[str, CellKey]:
+    """The record stem and key of the streaming cell of ``plan`` (bench.run.streaming)."""
+    from bench.tasks.streaming import LatencyModel
+
+    model = LatencyModel.parse(stream)
+    if plan.impl.streaming is None:
+        raise ConfigError(f"--stream: the {plan.task} task is not streamed (keypoints2d and fusion stream their "
+                          "stored predictions, tracking re-runs its methods; actions are scored early instead: "
+                          "bench early)")
+    return plan.stem + stream_suffix(model.label), replace(plan.key, stream=model.label)
 
 
 def run_cell(method: str, dataset: str, *, task: str | None = None, split: str | None = None, seed: int = 0,
              limit: int | None = None, store: Store | str | Path | None = None, force: bool = False,
              data_root: str | Path | None = None, progress: bool = False, preset: str | None = None,
-             pretrain: str | None = None, latency: LatencyProtocol = LatencyProtocol()) -> CellResult:
+             pretrain: str | None = None, latency: LatencyProtocol = LatencyProtocol(),
+             stream: str | None = None) -> CellResult:
     """Run one cell and store its record atomically; skip it when the store has a record with the same key.
+
+    ``stream`` (a latency model, :mod:`bench.run.streaming`) makes it the streaming cell: the offline cell is run
+    (or found in the store), then streamed at that model's per-step time and scored; its own record is stored.
 
     ``pretrain`` ("DATASET" or "DATASET:SPLIT") makes every fold's model learn from that dataset first
     (:meth:`Method.pretrain`), in the tested dataset's joint layout where the task can retarget it; the
@@ -263,12 +283,34 @@ def run_cell(method: str, dataset: str, *, task: str | None = None, split: str |
     t_start = time.perf_counter()
     store = store if isinstance(store, Store) else Store(store)
     plan = _plan(method, dataset, task, split, seed, limit, data_root, preset, pretrain)
+    if stream is not None:
+        return _run_stream(plan, stream, store, force, data_root, progress, latency, t_start)
     if not force and store.matches(plan.stem, plan.key):   # stored already: no lock needed (a read-only store works)
         return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
     with store.lock(plan.stem):
         if not force and store.matches(plan.stem, plan.key):
             return CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
         return _execute(plan, store, seed, progress, latency, t_start)
+
+
+def _run_stream(plan: _Plan, stream: str, store: Store, force: bool, data_root: str | Path | None, progress: bool,
+                latency: LatencyProtocol, t_start: float) -> CellResult:
+    from bench.run.streaming import stream_record
+    from bench.tasks.streaming import LatencyModel
+
+    stem, key = _stream_key(plan, stream)
+    if not force and store.matches(stem, key):
+        return CellResult(store.get(stem), store.record_path(stem), skipped=True)  # type: ignore[arg-type]
+    with store.lock(plan.stem):                  # the offline cell: reused when stored (never forced again)
+        offline = (CellResult(store.get(plan.stem), store.record_path(plan.stem), skipped=True)  # type: ignore[arg-type]
+                   if store.matches(plan.stem, plan.key) else _execute(plan, store, plan.key.seed, progress, latency,
+                                                                      time.perf_counter()))
+    with store.lock(stem):
+        if not force and store.matches(stem, key):
+            return CellResult(store.get(stem), store.record_path(stem), skipped=True)  # type: ignore[arg-type]
+        record, path = stream_record(streamer(offline.record, store, data_root=data_root), plan.stem, stem,
+                                     LatencyModel.parse(stream), store, t_start=t_start)
+    return CellResult(record, path, skipped=False)
 
 
 def _fold_model(plan: _Plan, pre: list[Episode] | None, train: Sequence[Episode], seed: int,
@@ -413,6 +455,17 @@ def rerunner(record: RunRecord, *, data_root: str | Path | None = None
     return episodes, predict
 
 
+def streamer(record: RunRecord, store: Store, *, data_root: str | Path | None = None):
+    """A :class:`bench.run.streaming.Streamer` of the stored run ``record``: its prepared episodes, and for a
+    stateful task its method rebuilt (:func:`rerunner`)."""
+    from bench.run.streaming import Streamer
+
+    if task_impl(record.key.task).streaming == "rerun":
+        episodes, predict = rerunner(record, data_root=data_root)
+        return Streamer(record, store, episodes, predict)
+    return Streamer(record, store, prepared_episodes(record, data_root=data_root))
+
+
 def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = None) -> CellResult:
     """Score a stored run again under the current metric protocol from its stored predictions.
 
@@ -425,6 +478,10 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
         raise ConfigError(f"no record {record_path} in store {store.root}")
     k = old.key
     plan, episodes = _replan(old, data_root, f"{record_path}: ")
+    stem = plan.stem
+    if k.stream is not None:                 # a streaming cell: its stored streamed predictions, its own name
+        episodes = [ep for ep in episodes if plan.impl.streamed(ep)]
+        stem = _stream_key(plan, k.stream)[0]
     if plan.key.inputs_hash != k.inputs_hash:
         raise ConfigError(f"{record_path}: the task's inputs changed since this run (inputs hash "
                           f"{k.inputs_hash} -> {plan.key.inputs_hash}); re-run the cell instead")
@@ -438,7 +495,9 @@ def rescore(record_path: Path, store: Store, *, data_root: str | Path | None = N
         return CellResult(old, record_path, skipped=True)  # nothing changed
     provenance = {**collect(time.perf_counter() - t_start), "rescored_from_protocol": k.protocol_hash,
                   "inference_provenance": dict(old.provenance)}
+    if k.stream is not None:
+        extras = {**extras, "streaming": (old.extras or {}).get("streaming")}
     record = replace(old, key=key, metrics=tuple(metrics), provenance=provenance, extras=extras)
-    with store.lock(plan.stem):
-        path = store.write_record(plan.stem, record)
+    with store.lock(stem):
+        path = store.write_record(stem, record)
     return CellResult(record, path, skipped=False)

@@ -33,7 +33,7 @@ from bench.core.files import atomic_write_bytes
 from bench.core.hashing import bytes_hash
 from bench.core.paths import LEADERBOARDS
 
-__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "latency_protocol", "record_to_json", "record_from_json", "read_record",
+__all__ = ["Store", "DEFAULT_STORE", "SCHEMA_VERSION", "cell_stem", "stream_suffix", "latency_protocol", "record_to_json", "record_from_json", "read_record",
            "remove_stale_temporaries"]
 
 SCHEMA_VERSION = 1
@@ -68,7 +68,8 @@ def cell_stem(task: str, dataset: str, split: str, method: str, seed: int, *, pr
               limit: int | None = None, pretrain: str | None = None) -> str:
     """The name of a cell's record (``records/<stem>.json``) and predictions: ``<task>__<dataset>__<split>__
     <method>__seed<N>``, then ``__<preset>`` for a config preset, ``__limit<N>`` for a ``--limit`` run (which so
-    never replaces the full cell) and ``__pre-<dataset>[-<split>]`` for ``--pretrain-on DATASET[:SPLIT]``.
+    never replaces the full cell) and ``__pre-<dataset>[-<split>]`` for ``--pretrain-on DATASET[:SPLIT]``; a
+    streaming cell's adds :func:`stream_suffix`.
 
     >>> cell_stem("fusion", "dlsam-sim", "dlsam-1-2", "dlsam", 0, pretrain="aistpp-sim")
     'fusion__dlsam-sim__dlsam-1-2__dlsam__seed0__pre-aistpp-sim'
@@ -84,6 +85,12 @@ def cell_stem(task: str, dataset: str, split: str, method: str, seed: int, *, pr
         name, _, split_ = pretrain.partition(":")
         stem += f"__pre-{name}" + (f"-{split_}" if split_ else "")
     return stem
+
+
+def stream_suffix(model: str) -> str:
+    """What a streaming cell (``--stream MODEL``) adds to its offline cell's stem: ``__stream-<model>``, ``:`` as
+    ``-`` (``fixed:100`` -> ``__stream-fixed-100``)."""
+    return f"__stream-{model.replace(':', '-')}"
 
 
 def latency_protocol(lat: LatencyStats) -> str:
@@ -380,10 +387,10 @@ class Store:
                     "latency_protocol": latency_protocol(rec.latency) if rec.latency else "",
                     "params": rec.complexity.get("params"), "flops": rec.complexity.get("flops"),
                     "preset": k.preset or "", "pretrain": k.pretrain.dataset if k.pretrain else "",
-                    "pretrain_synthetic": bool(k.pretrain and k.pretrain.synthetic),
+                    "pretrain_synthetic": bool(k.pretrain and k.pretrain.synthetic), "stream": k.stream or "",
                 })
         columns = ["record", "task", "dataset", "dataset_revision", "split", "method", "method_version", "seed",
                    "synthetic", "metric", "value", "ci_low", "ci_high", "n", "direction", "unit",
                    "latency_p50_ms", "latency_p95_ms", "latency_protocol", "params", "flops", "preset", "pretrain",
-                   "pretrain_synthetic"]
+                   "pretrain_synthetic", "stream"]
         return pd.DataFrame(rows, columns=columns)

@@ -36,6 +36,8 @@ COVERAGE: tuple[Cell, ...] = (
     # zoo checkpoints (models/zoo), inference only: CI never trains
     C("mc-hrnet-am", "dance-sim", "keypoints2d", "random-80-20", preset="zoo"),
     C("detr-cmac", "dance-sim", "tracking", "random-80-20", preset="zoo"),
+    # a streaming cell (bench run --stream): the EKF's outputs as they arrive 100 ms after each start
+    C("ekf", "aistpp", "fusion", stream="fixed:100"),
 )
 # Larger sets for the published tables only (minutes each on 2 cores).
 FULL_ONLY: tuple[Cell, ...] = (
@@ -68,6 +70,11 @@ FULL_ONLY: tuple[Cell, ...] = (
     C("pose-tracker", "dance-sim", "tracking", "random-80-20", preset="zoo"),
     # paper 001's protocol: WAE and time-stepping pre-trained on AIST++-format dance, fine-tuned on the D-LSAM set
     *(C(m, "dlsam-sim", "fusion", "dlsam-1-2", pretrain="aistpp-sim") for m in LEARNED_FUSION),
+    # streaming cells at each method's own measured step time: the zoo keypoint models, the filters on real
+    # AIST++, the simple tracker on the zoo poses (re-run on the frames it would have started on)
+    *(C(m, "dance-sim", "keypoints2d", "random-80-20", preset="zoo", stream="measured") for m in ZOO_KEYPOINTS),
+    *(C(m, "aistpp", "fusion", stream="measured") for m in FUSION),
+    C("pose-tracker", "dance-sim", "tracking", "random-80-20", preset="zoo", stream="measured"),
 )
 del C
 

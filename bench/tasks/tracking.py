@@ -56,7 +56,7 @@ from bench.metrics.tracking import (PoseFrame, TrackFrame, clear_mot, combine_cl
 from bench.metrics.posetrack_eval import JOINTS as POSEVAL_JOINTS
 from bench.metrics.posetrack_eval import sequence_tracking_counts
 from bench.tasks import TASKS
-from bench.tasks.base import TaskBase
+from bench.tasks.base import RESAMPLE_SEED, TaskBase
 from bench.tasks.poseval_frames import poseval_frames, poseval_supported
 from bench.core.types import Episode, MetricSpec, MetricValue, Prediction
 
@@ -315,17 +315,33 @@ class TrackingTask(TaskBase):
         return [self._video(ep, by_id.get(ep.id), strict) for ep in episodes]
 
     def score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int) -> list[MetricValue]:
+        return self._score(episodes, predictions, seed, resample=True)
+
+    def values(self, episodes: Sequence[Episode], predictions: Sequence[Prediction]) -> dict[str, float]:
+        """The metric values of :meth:`score` without its bootstraps (what a deadline curve plots at each latency;
+        the bootstraps are most of a score's time)."""
+        return {m.name: m.value for m in self._score(episodes, predictions, RESAMPLE_SEED, resample=False)}
+
+    def _score(self, episodes: Sequence[Episode], predictions: Sequence[Prediction], seed: int, *,
+               resample: bool) -> list[MetricValue]:
         vids = self._videos(episodes, predictions)
         n = len(vids)
         R = self.protocol.bootstrap_resamples
         specs = {m.name: m for m in TRACKING_METRICS}
         out: list[MetricValue] = []
+        nan = float("nan")
 
         def add(name: str, value: float, ci: tuple, units: int, protocol: str) -> None:
             s = specs[name]
             out.append(MetricValue(s.name, float(value), s.direction, s.unit, n=units, ci_low=ci[0], ci_high=ci[1],
                                    unit_of_analysis="video", protocol=protocol,
                                    per_unit=ci[2] if len(ci) > 2 else None))
+
+        def no_ci(*_a: object, **_k: object) -> tuple[float, float]:
+            return nan, nan
+
+        # without resampling: the same values, every CI left NaN
+        units_ci, ci, mean_ci = (bootstrap_units, bootstrap_ci, bootstrap_mean_ci) if resample else (no_ci,) * 3
 
         ids = [ep.id for ep in episodes]      # the ranked metrics (MOTA) keep their per-video scores
 
@@ -344,28 +360,28 @@ class TrackingTask(TaskBase):
         joints = ("poseval's 15 joints, its frames, ignore regions and presence rule: bench score posetrack's "
                   "MOTA Total for the same files" if vids[0].poseval else "the layout's joints")
         if obj.sum() > 0:  # poseval skips each video's last frame: one-frame videos leave nothing to score
-            add("mota_joint", mota_joint(np.arange(n)), bootstrap_units(ids, mota_joint, seed=seed, resamples=R), n,
+            add("mota_joint", mota_joint(np.arange(n)), units_ci(ids, mota_joint, seed=seed, resamples=R), n,
                 f"poseval: per joint 100(1-(miss+IDSW+FP)/GT) over all videos, mean over joints; {joints}; PCKh "
                 f"{self.protocol.pckh} with {heads}; last frame skipped={self.protocol.skip_last_frame}")
         cl = [v.clear for v in vids]
         ids = [v.ident for v in vids]
         add("mota", 100 * combine_clear(cl).mota,
-            bootstrap_units(ids, lambda i: 100 * combine_clear([cl[k] for k in i]).mota, seed=seed, resamples=R), n,
+            units_ci(ids, lambda i: 100 * combine_clear([cl[k] for k in i]).mota, seed=seed, resamples=R), n,
             f"TrackEval CLEAR, keypoint-extent boxes, IoU >= {self.protocol.iou}, counts summed over videos")
         add("idf1", 100 * combine_identity(ids).idf1,
-            bootstrap_ci(n, lambda i: 100 * combine_identity([ids[k] for k in i]).idf1, seed=seed, resamples=R), n,
+            ci(n, lambda i: 100 * combine_identity([ids[k] for k in i]).idf1, seed=seed, resamples=R), n,
             f"TrackEval identity, keypoint-extent boxes, IoU >= {self.protocol.iou}, counts summed over videos")
         hs = [v.hota for v in vids]
         for name, key in (("hota", "HOTA"), ("deta", "DetA"), ("assa", "AssA")):
             add(name, 100 * combine_hota(hs).summary()[key],
-                bootstrap_ci(n, lambda i, key=key: 100 * combine_hota([hs[k] for k in i]).summary()[key], seed=seed,
+                ci(n, lambda i, key=key: 100 * combine_hota([hs[k] for k in i]).summary()[key], seed=seed,
                              resamples=R), n,
                 f"TrackEval HOTA ({key}), keypoint-extent boxes, mean over alpha 0.05..0.95, videos combined as "
                 "TrackEval combines sequences")
         ph = [v.pose_hota for v in vids]
         for name, key in (("pose_hota", "HOTA"), ("pose_deta", "DetA"), ("pose_assa", "AssA")):
             add(name, 100 * combine_pose_hota(ph).summary()[key],
-                bootstrap_ci(n, lambda i, key=key: 100 * combine_pose_hota([ph[k] for k in i]).summary()[key],
+                ci(n, lambda i, key=key: 100 * combine_pose_hota([ph[k] for k in i]).summary()[key],
                              seed=seed, resamples=R), n,
                 f"PoseTrack21 keypoint HOTA ({key}): per joint, similarity max(0, 1 - d / 0.5001 head sizes), "
                 f"Hungarian per frame and joint on that similarity; the total column, videos combined as the "
@@ -376,7 +392,7 @@ class TrackingTask(TaskBase):
             has = wts > 0
             if not has.any():
                 continue        # no frame of this move among the scored videos (e.g. PoseTrack)
-            lo, hi = bootstrap_mean_ci(sums[has], wts[has], seed=seed, resamples=R)
+            lo, hi = mean_ci(sums[has], wts[has], seed=seed, resamples=R)
             add(f"track_acc_{move}", 100 * sums.sum() / wts.sum(), (100 * lo, 100 * hi), int(has.sum()),
                 f"GT joint-frames of {move} frames matched at PCKh {self.protocol.pckh} without an id switch, "
                 f"pooled over {int(has.sum())} videos")
@@ -385,14 +401,14 @@ class TrackingTask(TaskBase):
             use = fit[:, 2] > 0
             for name, col, how in (("curve_fit_rate", 0, "timed as predicted"), ("curve_fit_rate_dtw", 1,
                                                                                   "after DTW alignment")):
-                lo, hi = bootstrap_mean_ci(fit[use, col], fit[use, 2], seed=seed, resamples=R)
+                lo, hi = mean_ci(fit[use, col], fit[use, 2], seed=seed, resamples=R)
                 add(name, 100 * fit[:, col].sum() / fit[:, 2].sum(), (100 * lo, 100 * hi), int(use.sum()),
                     f"root-relative 2D pose curve of each GT track vs its paired predicted track, {how}; a frame "
                     f"fits when its deviation <= {self.protocol.curve_tol:g} x amplitude; uncovered frames misfit")
         dtw = np.array([v.dtw for v in vids], float)
         if dtw[:, 1].sum() > 0:
             use = dtw[:, 1] > 0
-            lo, hi = bootstrap_mean_ci(dtw[use, 0], dtw[use, 1], seed=seed, resamples=R)
+            lo, hi = mean_ci(dtw[use, 0], dtw[use, 1], seed=seed, resamples=R)
             add("curve_dtw", 100 * dtw[:, 0].sum() / dtw[:, 1].sum(), (100 * lo, 100 * hi), int(use.sum()),
                 "classic DTW (Euclidean per frame) of GT-track vs paired-track pose curves, per warping step, "
                 "divided by the GT curve's amplitude; mean over paired tracks")

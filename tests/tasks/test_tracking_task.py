@@ -105,6 +105,16 @@ def test_bootstrap_over_videos_and_metric_list():
     assert [(m.value, m.ci_low) for m in again] == [(m.value, m.ci_low) for m in out]
 
 
+def test_values_are_the_scores_values_without_the_bootstraps():
+    eps = [_video(eid=f"v{i}", move=m) for i, m in enumerate(PAPER_MOVES)]
+    preds = [Prediction(e.id, joints2d=e.joints2d.copy(), track_ids=np.array([[1, 2]] * 4)) for e in eps]
+    preds[1] = Prediction(eps[1].id, joints2d=eps[1].joints2d + 3.0, track_ids=np.array([[1, 2], [2, 1], [2, 1], [1, 2]]))
+    task = TrackingTask(TrackingProtocol(bootstrap_resamples=100))
+    scored = task.score(eps, preds, seed=0)
+    assert task.values(eps, preds) == {m.name: m.value for m in scored}      # bit for bit, every metric
+    assert all(np.isfinite(m.ci_low) for m in scored)
+
+
 def test_errors():
     ep = _video()
     task = TrackingTask()
