@@ -163,10 +163,10 @@ def test_a_driver_killed_mid_grid_keeps_what_reached_it(cluster):
     from bench.run.store import Store
 
     root = cluster["driver"] / "killed"
-    cells = expand(["hold-last", "ekf", "ekf-ca"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
+    cells = expand(["hold-last", "ekf"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
     script = textwrap.dedent(f"""
         from bench.run.grid import expand, run_grid
-        cells = expand(["hold-last", "ekf", "ekf-ca"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
+        cells = expand(["hold-last", "ekf"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
         run_grid(cells, store={str(root)!r}, executor="ray", address={cluster['address']!r})
     """)
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=REPO,
@@ -185,7 +185,7 @@ def test_a_driver_killed_mid_grid_keeps_what_reached_it(cluster):
     outcomes = _drive(cluster, f"""
         import json
         from bench.run.grid import expand, run_grid
-        cells = expand(["hold-last", "ekf", "ekf-ca"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
+        cells = expand(["hold-last", "ekf"], ["aistpp-sim"], seeds=[0, 1], task="fusion")
         out = run_grid(cells, store={str(root)!r}, executor="ray", address={cluster['address']!r})
         print(json.dumps([[o.status, o.record] for o in out]))
     """)

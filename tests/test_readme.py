@@ -231,6 +231,11 @@ _NOT_RUN = {
     "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
 }
+# bare, these rebuild a whole committed analysis over the store (minutes); their quick forms in the README run
+_NOT_RUN_EXACT = {
+    "deadline": "streams every keypoints2d record of the store (tests/tasks/test_streaming.py covers each path)",
+    "sweep-sensors": "re-simulates the full sensor grid (tests/test_sweep_sensors.py runs a small one)",
+}
 _REWRITES_COMMITTED = {"sweep-sensors", "deadline", "early"}   # run as written it rewrites leaderboards/analysis: run into a scratch --out
 _WRITES = ("run", "suite", "grid", "rescore", "sweep-sensors", "deadline", "early", "export", "data synth", "train")
 
@@ -273,7 +278,7 @@ def test_the_quick_readme_commands_run_as_written(tmp_path):
 
     ran = 0
     for command, _ in _readme_commands():
-        if any(command.startswith(s) for s in _NOT_RUN):
+        if any(command.startswith(s) for s in _NOT_RUN) or command in _NOT_RUN_EXACT:
             continue
         args = [a.replace("/tmp/", f"{tmp_path}/") for a in shlex.split(command)]
         if command in _REWRITES_COMMITTED:
