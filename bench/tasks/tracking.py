@@ -364,12 +364,12 @@ class TrackingTask(TaskBase):
                 f"poseval: per joint 100(1-(miss+IDSW+FP)/GT) over all videos, mean over joints; {joints}; PCKh "
                 f"{self.protocol.pckh} with {heads}; last frame skipped={self.protocol.skip_last_frame}")
         cl = [v.clear for v in vids]
-        ids = [v.ident for v in vids]
+        idents = [v.ident for v in vids]
         add("mota", 100 * combine_clear(cl).mota,
             units_ci(ids, lambda i: 100 * combine_clear([cl[k] for k in i]).mota, seed=seed, resamples=R), n,
             f"TrackEval CLEAR, keypoint-extent boxes, IoU >= {self.protocol.iou}, counts summed over videos")
-        add("idf1", 100 * combine_identity(ids).idf1,
-            ci(n, lambda i: 100 * combine_identity([ids[k] for k in i]).idf1, seed=seed, resamples=R), n,
+        add("idf1", 100 * combine_identity(idents).idf1,
+            ci(n, lambda i: 100 * combine_identity([idents[k] for k in i]).idf1, seed=seed, resamples=R), n,
             f"TrackEval identity, keypoint-extent boxes, IoU >= {self.protocol.iou}, counts summed over videos")
         hs = [v.hota for v in vids]
         for name, key in (("hota", "HOTA"), ("deta", "DetA"), ("assa", "AssA")):

@@ -100,6 +100,10 @@ def test_bootstrap_over_videos_and_metric_list():
     assert names == [m.name for m in TRACKING_METRICS]                     # every metric, in the declared order
     mj = out[0]
     assert mj.n == 3 and mj.unit_of_analysis == "video" and mj.ci_low <= mj.value <= mj.ci_high
+    # the ranked metrics keep per-video scores under the videos' ids (what a paired test matches records on)
+    for m in out:
+        if m.per_unit is not None:
+            assert list(m.per_unit.ids) == [e.id for e in eps], m.name
     assert {m.name for m in TASKS["tracking"].metrics} <= set(names)
     again = TrackingTask(TrackingProtocol(bootstrap_resamples=200)).score(eps, preds, seed=1)
     assert [(m.value, m.ci_low) for m in again] == [(m.value, m.ci_low) for m in out]
