@@ -24,7 +24,7 @@ import numpy as np
 
 from bench.core import decimal_text
 
-__all__ = ["gt_columns", "decoded_results", "result_columns", "number_lists"]
+__all__ = ["gt_columns", "result_columns", "number_lists"]
 
 _Number = Union[int, float]
 
@@ -166,38 +166,21 @@ def gt_columns(raw: bytes) -> dict[str, Any] | None:
             "iscrowd": [a.iscrowd for a in anns], "area": [a.area for a in anns]}
 
 
-def decoded_results(raw: bytes) -> dict[str, Any] | None:
-    """The part of reading a results file that needs no GT, as plain columns (picklable): ``image_id``,
-    ``category_id``, ``score`` and ``bbox`` lists of every detection and their keypoints as float64 ``(M, L)``,
-    ``L`` the length of the first detection's list; None to decline."""
+def result_columns(raw: bytes, category_id: int, num_joints: int) -> dict[str, Any] | None:
+    """A results file's bytes as the detection columns of ``bench.io.coco_json`` for a GT of ``category_id`` with
+    ``num_joints`` keypoints: ``image_id`` of every detection; ``keypoints`` float64 ``(M, 3K)``, ``score`` and
+    ``bbox`` (None unless the first detection has one) of the ``M`` in that category; or None (the dict path
+    reads it)."""
     dets = _decode(_RESULTS_DECODER, raw)
     if dets is None or any(len(d.segmentation) for d in dets):
         return None
-    kp = np.zeros((0, 0))
-    if dets:
-        kp = number_lists([d.keypoints for d in dets], bytes(dets[0].keypoints).count(b",") + 1)
-        if kp is None:
-            return None
-    return {"image_id": [d.image_id for d in dets], "category_id": [d.category_id for d in dets],
-            "score": [d.score for d in dets], "bbox": [d.bbox for d in dets], "keypoints": kp}
-
-
-def result_columns(decoded: dict[str, Any], category_id: int, num_joints: int) -> dict[str, Any] | None:
-    """:func:`decoded_results` as the detection columns of ``bench.io.coco_json`` for a GT of ``category_id`` with
-    ``num_joints`` keypoints: ``image_id`` of every detection; ``keypoints`` float64 ``(M, 3K)``, ``score`` and
-    ``bbox`` (None unless the first detection has one) of the ``M`` in that category; or None."""
-    kp, score, bbox = decoded["keypoints"], decoded["score"], decoded["bbox"]
-    if not len(kp):
-        kp = np.zeros((0, 3 * num_joints))
-    if kp.shape[1] != 3 * num_joints:
+    in_cat = [d.category_id == category_id for d in dets]
+    keep = [d for d, c in zip(dets, in_cat) if c]
+    kp = number_lists([d.keypoints for d in keep], 3 * num_joints)
+    if kp is None:
         return None
-    in_cat = [c == category_id for c in decoded["category_id"]]
-    if not all(in_cat):
-        kp = kp[np.array(in_cat, dtype=bool)]
-        score = [v for v, c in zip(score, in_cat) if c]
-        bbox = [v for v, c in zip(bbox, in_cat) if c]
-    with_box = bool(in_cat) and decoded["bbox"][0] not in (None, [])
-    if with_box and any(b is None for b in bbox):
+    with_box = bool(dets) and dets[0].bbox not in (None, [])
+    if with_box and any(d.bbox is None for d in keep):
         return None
-    return {"image_id": decoded["image_id"], "in_category": in_cat, "records": [None] * len(kp), "keypoints": kp,
-            "score": score, "bbox": bbox if with_box else None}
+    return {"image_id": [d.image_id for d in dets], "in_category": in_cat, "records": [None] * len(keep),
+            "keypoints": kp, "score": [d.score for d in keep], "bbox": [d.bbox for d in keep] if with_box else None}

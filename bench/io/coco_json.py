@@ -267,10 +267,10 @@ def _fast_gt(raw: bytes, p: Path) -> CocoKeypointGT | None:
         return None       # the dict path names what is wrong
 
 
-def _fast_results(decoded: Any, gt: CocoKeypointGT, p: Path) -> CocoKeypointDetections | None:
+def _fast_results(raw: bytes, gt: CocoKeypointGT, p: Path) -> CocoKeypointDetections | None:
     from bench.io import coco_fast
 
-    cols = None if decoded is None else coco_fast.result_columns(decoded, gt.category_id, gt.num_joints)
+    cols = coco_fast.result_columns(raw, gt.category_id, gt.num_joints)
     if cols is None:
         return None
     try:
@@ -294,15 +294,7 @@ def load_coco_keypoint_results(path: str | PathLike[str], gt: CocoKeypointGT) ->
     """Read a COCO keypoint results json (a list of ``{image_id, category_id, keypoints, score}``) for ``gt``."""
     from bench.core import safe_io
 
-    from bench.io import coco_fast
-
     raw = safe_io.read_bytes(path, kind="json")
-    return _results_of(raw, coco_fast.decoded_results(raw), gt, path)
-
-
-def _results_of(raw: bytes, decoded: Any, gt: CocoKeypointGT, path: str | PathLike[str]) -> CocoKeypointDetections:
-    from bench.core import safe_io
-
-    fast = _fast_results(decoded, gt, Path(path))
+    fast = _fast_results(raw, gt, Path(path))
     return fast if fast is not None else parse_coco_keypoint_results(safe_io.parse_json(raw, path), gt, path)
 

@@ -94,8 +94,7 @@ def test_fast_path_equals_dict_path_on_seeded_files(tmp_path: Path, fmt: str, co
     res_path.write_text(dump(_results(data, rng, FORMATS[fmt])))
     assert coco_fast.gt_columns(gt_path.read_bytes()) is not None, "a plain file takes the fast path"
     gt = _check_gt(gt_path)
-    decoded = coco_fast.decoded_results(res_path.read_bytes())
-    assert decoded is not None and coco_fast.result_columns(decoded, gt.category_id, gt.num_joints) is not None
+    assert coco_fast.result_columns(res_path.read_bytes(), gt.category_id, gt.num_joints) is not None
     _check_res(res_path, gt)
 
 
