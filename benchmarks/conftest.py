@@ -51,6 +51,30 @@ def timings() -> Callable[..., list[float]]:
     return _timings
 
 
+def _paired_timings(ours: Callable[[], object], reference: Callable[[], object], rounds: int,
+                    warmup: int = 0) -> tuple[list[float], list[float]]:
+    for _ in range(warmup):
+        ours()
+        reference()
+    a, b = [], []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        ours()
+        a.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        reference()
+        b.append(time.perf_counter() - t)
+    return a, b
+
+
+@pytest.fixture
+def paired_timings() -> Callable[..., tuple[list[float], list[float]]]:
+    """``paired_timings(ours, reference, rounds, warmup=0)``: the wall-clock seconds of each run of both,
+    interleaved round by round, so a ratio of their medians is not moved by the machine's speed drifting
+    between two separate timing loops (a shared VM's can halve within a minute)."""
+    return _paired_timings
+
+
 class Perf:
     """The figures of one benchmark run, in the order they were stated."""
 

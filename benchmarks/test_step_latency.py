@@ -8,9 +8,10 @@ The paper's figures (D-LSAM on a Meta Quest 3) are printed beside ours; they are
 
 Goals: ``ekf`` / ``ekf-ca`` under 0.1 ms, ``dlsam-m4`` under 5 ms. The Kalman filters are also timed against
 their reference, the same filter re-run through every buffered real-time frame at each step
-(``KalmanFusion.reprocess``), with the poses of both asserted equal to 1e-9 m on the timed episode. Absolute
-times are not asserted here (they only compare on one kind of machine): ``bench latency-check`` gates them
-against the stored run of the same machine kind; the ratio to the reference is asserted.
+(``KalmanFusion.reprocess``), the two timed in alternate rounds, with the poses of both asserted equal to
+1e-9 m on the timed episode. Absolute times are not asserted here (they only compare on one kind of machine):
+``bench latency-check`` gates them against the stored run of the same machine kind; the ratio to the reference
+is asserted.
 """
 
 import numpy as np
@@ -75,7 +76,7 @@ def _time(benchmark, perf, name: str, step, section: str = "fusion") -> float | 
 
 
 @pytest.mark.parametrize("method", FUSION_METHODS)
-def test_fusion_step(benchmark, perf, timings, method, fusion_fold):
+def test_fusion_step(benchmark, perf, paired_timings, method, fusion_fold):
     train, episode = fusion_fold
     model = baselines.get(method)()
     model.fit(train, "fusion")
@@ -93,8 +94,11 @@ def test_fusion_step(benchmark, perf, timings, method, fusion_fold):
     np.testing.assert_allclose(step(), ref_step(), rtol=0, atol=1e-9)
     if ms is None:
         return
-    ref_ms = float(np.median(timings(ref_step, 50, warmup=5))) * 1000.0
-    perf.figure(f"fusion.ratio.{method}", ref_ms / ms, unit="x", floor=3.0, section="fusion",
+    # the ratio from the two timed round by round (ours alone, as timed above, is the step figure)
+    ours_s, ref_s = paired_timings(step, ref_step, 50, warmup=5)
+    ref_ms = float(np.median(ref_s)) * 1000.0
+    ours_ms = float(np.median(ours_s)) * 1000.0
+    perf.figure(f"fusion.ratio.{method}", ref_ms / ours_ms, unit="x", floor=3.0, section="fusion",
                 what=f"`{method}` step, closed-form propagation vs re-running the filter through the "
                      f"{episode.streams[1].delay * 1000:.0f} ms buffer (same poses to 1e-9 m)",
                 reference=f"re-run: {ref_ms:.3f} ms (median of 50)")
