@@ -21,6 +21,7 @@
     bench sweep-sensors [--dataset aistpp] [--methods hold-last,ekf,ekf-ca] [--noise ...] [--drift ...] [--out DIR]
     bench deadline [RECORD ...] [--task keypoints2d|tracking|fusion] [--latencies 0,33,...] [--model measured] [--out DIR]
     bench early [RECORD ...] [--fractions 0.1,0.2,...] [--out DIR]
+    bench spotting [RECORD ...] [--stride-ms 100] [--confirm 3] [--out DIR]
 
 User errors print one line (``error: ...``) and exit 2. Heavy modules are imported inside the commands, so
 ``bench ls`` stays fast and imports no torch.

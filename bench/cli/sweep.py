@@ -1,12 +1,13 @@
-"""`bench sweep-sensors` (fusion filters over re-simulated sensor noise) and `bench deadline` (streaming scores
-of stored cells against the per-step compute time)."""
+"""`bench sweep-sensors` (fusion filters over re-simulated sensor noise), `bench deadline` (streaming scores
+of stored cells against the per-step compute time), `bench early` and `bench spotting` (action labels from part
+of each sequence, and on-line over continuous recordings)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from bench.cli.common import new_console, numbers, rel_path, seed_list
-from bench.tasks.streaming import DEFAULT_FRACTIONS, DEFAULT_LATENCIES_MS
+from bench.tasks.streaming import DEFAULT_FRACTIONS, DEFAULT_LATENCIES_MS, SPOTTING_CONFIRM, SPOTTING_STRIDE_MS
 
 
 def _cmd_sweep_sensors(args) -> int:
@@ -117,6 +118,19 @@ def _cmd_early(args) -> int:
     return _report(curves, skipped, console, seconds, args.out, print_report, write_outputs)
 
 
+def _cmd_spotting(args) -> int:
+    from bench.core.errors import BenchError, ConfigError
+    from bench.report.spotting import print_report, spotting, write_outputs
+
+    results, skipped, console, seconds = _curves(
+        args, "action", "gesture spotting", BenchError,
+        lambda path, store: spotting(path, store, stride_ms=args.stride_ms, confirm=args.confirm,
+                                     data_root=args.data_root))
+    if not results:
+        raise ConfigError("no action record to spot commands with")
+    return _report(results, skipped, console, seconds, args.out, print_report, write_outputs)
+
+
 def _store_args(p, default: str) -> None:
     p.add_argument("records", nargs="*", help=f"record files (default: {default})")
     p.add_argument("--store", default=None, help="the store (default: leaderboards/results)")
@@ -167,3 +181,15 @@ def add_parsers(sub) -> None:
                     help="folder for early_action.{json,csv} and the plots (default: %(default)s, the committed "
                          "analysis)")
     ea.set_defaults(fn=_cmd_early)
+    sp = sub.add_parser("spotting", help="gesture spotting: each stored action cell's classifier run on-line over "
+                                         "the test recordings (commands caught, decision latency, false triggers "
+                                         "per hour)")
+    _store_args(sp, "every action record in the store")
+    sp.add_argument("--stride-ms", type=float, default=SPOTTING_STRIDE_MS,
+                    help="time between two decisions, ms (default: %(default)g)")
+    sp.add_argument("--confirm", type=int, default=SPOTTING_CONFIRM,
+                    help="consecutive equal decisions that fire a command (default: %(default)s)")
+    sp.add_argument("--out", default="leaderboards/analysis",
+                    help="folder for spotting_action.{json,csv} and the plots (default: %(default)s, the committed "
+                         "analysis)")
+    sp.set_defaults(fn=_cmd_spotting)

@@ -37,10 +37,13 @@ from bench.core.errors import DatasetError
 from bench.geometry.skeletons import LAYOUTS
 from bench.core.types import Episode
 
-__all__ = ["Gestures", "GESTURES", "ANGLES", "COLUMNS", "write"]
+__all__ = ["Gestures", "GESTURES", "NO_COMMAND", "ANGLES", "COLUMNS", "write"]
 
 # Paper 002, footnote 1: the 8 gestures of the 8-subject subset of Task-6a used in its experiments.
 GESTURES = ("Help", "WantStandUp", "PerformTask", "WantSitDown", "ComeCloser", "ComeHere", "LetsGo", "Park")
+# The label of a command-free stretch of a continuous recording (gesture spotting: bench.report.spotting); a set
+# that has them lists it among its meta.json "gestures".
+NO_COMMAND = "NoCommand"
 ANGLES = ("left_hip", "right_hip", "left_knee", "right_knee")    # paper 002's column order (Table 1, Fig. 6)
 COLUMNS = ("subject", "video", "gesture", "start_frame", "end_frame")
 _META_KEYS = {"fps", "skeleton", "gestures", "notes"}

@@ -30,6 +30,9 @@ datasets: Registry = Registry("dataset", {
     "cad60-sim": ("bench.sim.registered:CAD60Sim", "simulated CAD-60 files (4 persons x 2, Kinect noise)"),
     "gestures-sim": ("bench.sim.registered:GesturesSim",
                      "simulated elderly gestures: rendered video, mocap joints and angles (6 subjects x 2)"),
+    "gestures-stream-sim": ("bench.sim.registered:GestureStreamsSim",
+                            "simulated continuous gesture takes: 8 commands between command-free stretches, "
+                            "mocap (6 subjects x 3 takes; gesture spotting)"),
     "dance-sim": ("bench.sim.registered:DanceSim",
                   "simulated dance videos, slow and fast, exact 2D keypoints (4 dancers)"),
     "dlsam-sim": ("bench.sim.registered:DLSAMSim",

@@ -355,9 +355,11 @@ def render_markdown(tabs: list[Table], plots: dict | None = None, out_dir: Path 
         if out_dir is not None:
             from bench.report.deadline import markdown as deadline_markdown
             from bench.report.early import markdown as early_markdown
+            from bench.report.spotting import markdown as spotting_markdown
 
             parts.extend(s for s in (deadline_markdown(task, out_dir / "analysis"),
-                                     early_markdown(task, out_dir / "analysis")) if s)
+                                     early_markdown(task, out_dir / "analysis"),
+                                     spotting_markdown(task, out_dir / "analysis")) if s)
     if not tabs:
         parts.append("The store is empty: run `bench suite default`, then `bench leaderboard`.\n")
     if times:

@@ -29,7 +29,7 @@ from bench.tasks import get_task, task_impl
 from bench.tasks.base import RESAMPLE_SEED
 from bench.core.types import CellKey, Episode, Prediction, PretrainKey, RunRecord
 
-__all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "rerunner", "run_cell", "rescore",
+__all__ = ["Cell", "CellResult", "LatencyProtocol", "planned", "prepared_episodes", "rerun_folds", "rerunner", "run_cell", "rescore",
            "resolve_task", "streamer"]
 
 
@@ -427,11 +427,10 @@ def prepared_episodes(record: RunRecord, *, data_root: str | Path | None = None)
     return _replan(record, data_root, "")[1]
 
 
-def rerunner(record: RunRecord, *, data_root: str | Path | None = None
-             ) -> tuple[list[Episode], Callable[[Sequence[Episode]], list[Prediction]]]:
-    """The test episodes of a stored run, and its method as the cell made it (each fold's model trained on its
-    training side again, or the zoo checkpoint loaded) as a predict function: what a streaming re-run of a
-    stateful method calls on sub-episodes (:func:`bench.tasks.streaming.frame_subset`, same ids)."""
+def rerun_folds(record: RunRecord, *, data_root: str | Path | None = None
+                ) -> list[tuple[list[Episode], list[Episode], Method]]:
+    """A stored run's method as the cell made it, fold by fold: ``(training episodes, prepared test episodes,
+    model)``, each fold's model trained on its training side again (or the zoo checkpoint loaded)."""
     import json
 
     k = record.key
@@ -441,11 +440,21 @@ def rerunner(record: RunRecord, *, data_root: str | Path | None = None
         raise ConfigError(f"{k.method} on {k.dataset}: the method's config changed since this run; re-run the "
                           "cell first")
     pre = None if plan.zoo is not None else _prepared_pretrain(plan, k.seed)
-    models: dict[str, Method] = {}
-    episodes: list[Episode] = []
+    out = []
     for train, test in plan.folds:
         model = _fold_model(plan, pre, train, k.seed)
-        fold_eps = plan.impl.prepare(test, k.seed)
+        out.append((list(train), plan.impl.prepare(test, k.seed), model))
+    return out
+
+
+def rerunner(record: RunRecord, *, data_root: str | Path | None = None
+             ) -> tuple[list[Episode], Callable[[Sequence[Episode]], list[Prediction]]]:
+    """The test episodes of a stored run, and its method as the cell made it (:func:`rerun_folds`) as a predict
+    function: what a streaming re-run of a stateful method calls on sub-episodes
+    (:func:`bench.tasks.streaming.frame_subset`, same ids)."""
+    models: dict[str, Method] = {}
+    episodes: list[Episode] = []
+    for _, fold_eps, model in rerun_folds(record, data_root=data_root):
         models.update((ep.id, model) for ep in fold_eps)
         episodes.extend(fold_eps)
 

@@ -45,6 +45,9 @@ FULL_ONLY: tuple[Cell, ...] = (
     # paper 003's service-robot activities (Hello, Stop, Call, Pointing, Going, Coming, No Activity), and its
     # 75/25 protocol beside leave-one-subject-out on every skeleton set
     *(C(m, "service-sim", "action", "loso") for m in ACTION_SKELETON),
+    # continuous takes of paper 002's commands between command-free stretches: the segmented instances here,
+    # gesture spotting over the whole takes in `bench spotting`
+    *(C(m, "gestures-stream-sim", "action", "loso") for m in ACTION_SKELETON),
     *(C(m, d, "action", "random-75-25") for d in ("cad60-sim", "kard-sim", "service-sim") for m in ACTION_SKELETON),
     *(C(m, d, "joint-angles", "loso") for d in ("gestures-sim", "kard-sim") for m in ANGLES),
     *(C(m, "dance-sim", "tracking", "random-80-20") for m in ("pose-tracker", "detr-cmac")),

@@ -19,7 +19,8 @@ from bench.sim.synth import SIM_DATASETS, cached_synth
 __all__ = ["sim_class"]
 
 _ADAPTERS = {"kard": "bench.datasets.kard:KARD", "cad60": "bench.datasets.cad60:CAD60Dataset",
-             "gestures": "bench.datasets.gestures:Gestures", "dance": "bench.datasets.dance:Dance",
+             "gestures": "bench.datasets.gestures:Gestures",
+             "gesture-streams": "bench.datasets.gestures:Gestures", "dance": "bench.datasets.dance:Dance",
              "dlsam": "bench.datasets.dlsam:DLSAM", "aistpp": "bench.datasets.aistpp:AISTPP",
              "service": "bench.datasets.service:ServiceRobot"}
 
@@ -48,6 +49,7 @@ def sim_class(sim_name: str) -> type:
 KARDSim = sim_class("kard-sim")
 CAD60Sim = sim_class("cad60-sim")
 GesturesSim = sim_class("gestures-sim")
+GestureStreamsSim = sim_class("gestures-stream-sim")
 DanceSim = sim_class("dance-sim")
 DLSAMSim = sim_class("dlsam-sim")
 AISTPPSim = sim_class("aistpp-sim")

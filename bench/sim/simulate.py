@@ -34,7 +34,7 @@ from bench.geometry.angles import hip_knee_specs, joint_angles
 from bench.geometry.skeletons import LAYOUTS, convert
 from bench.core.types import Episode, Skeleton
 
-__all__ = ["DATASETS", "DatasetSim", "simulate_episodes", "render_episode", "rendered_episode", "episode_camera", "dataset_camera"]
+__all__ = ["DATASETS", "DatasetSim", "simulate_episodes", "simulate_command_takes", "render_episode", "rendered_episode", "episode_camera", "dataset_camera"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,20 +130,49 @@ def simulate_episodes(dataset: str, *, subjects: int, reps: int, seed: int, fps:
     return out
 
 
+def simulate_command_takes(*, subjects: int, takes: int, seed: int, fps: float = 30.0,
+                           idle_s: tuple[float, float] = (2.0, 6.0)) -> list[Episode]:
+    """Continuous gesture takes (for spotting): per subject, ``takes`` recordings of the eight commands of paper
+    002 in a random order between command-free stretches of ``idle_s`` seconds
+    (:func:`bench.sim.motions.gestures.command_take`), clean mocap in the gesture set's layout. Each Episode is
+    one whole take, ``meta["segments"]`` its ``(label, first frame, last frame)`` in order, covering every frame;
+    ids ``<subject>_t<take>`` (the gesture format's video names)."""
+    from bench.sim.motions.gestures import command_take
+
+    if subjects < 1 or takes < 1:
+        raise ConfigError(f"expected subjects >= 1 and takes >= 1, got subjects={subjects}, takes={takes}")
+    cfg = DATASETS["gestures"]
+    skel = _skeleton(cfg.layout)
+    cam = _camera(cfg)
+    specs = hip_knee_specs(skel)
+    out = []
+    for subj in sample_subjects(subjects, seed, cfg.elderly_fraction):
+        for t in range(takes):
+            eid = f"{subj.id}_t{t + 1:02d}"
+            spec, segments = command_take(episode_rng(seed, f"gestures/{eid}", "order"), idle_s)
+            ep = _episode("gestures", cfg, "take", subj, t, "normal", eid, seed, fps, skel, False, None, cam, specs,
+                          spec=spec)
+            out.append(dataclasses.replace(ep, labels={}, meta={**ep.meta, "segments": list(segments)}))
+    return out
+
+
 def _episode(dataset, cfg, name, subj: SubjectProfile, rep, tempo, eid, seed, fps, skel, use_kinect, model, cam,
-             specs) -> Episode:
+             specs, spec=None) -> Episode:
     key = f"{dataset}/{eid}"
     rng = episode_rng(seed, key, "motion")
     position = tuple(rng.normal(0.0, 0.08, 2))
     facing = float(np.radians(rng.normal(0.0, 12.0)))      # performers face the sensor only roughly
-    motion = generate(MOTIONS[dataset][name], subj, rng, fps=fps, tempo=tempo, position=position, facing=facing)
+    motion = generate(spec or MOTIONS[dataset][name], subj, rng, fps=fps, tempo=tempo, position=position,
+                      facing=facing)
     sim = motion.joints                                                        # (T, 30, 3) metres
     true = sim.copy() if skel is SIM else convert(sim, SIM, skel.name)        # (T, J, 3) metres
     labels = {cfg.label: name, "tempo": tempo, "repetition": str(rep + 1)}
     if dataset == "dlsam":
         labels["category"] = DLSAM_CATEGORY[name]
     meta: dict[str, object] = {"sim_joints3d": sim, "view": {"target": [0.0, cfg.target_height, 0.0], "hfov": 58.5},
-                               "subject_profile": subj.as_dict(), "class_index": CLASSES[dataset].index(name) + 1}
+                               "subject_profile": subj.as_dict()}
+    if name in CLASSES[dataset]:
+        meta["class_index"] = CLASSES[dataset].index(name) + 1
     joints, conf, truth = true, None, None
     if use_kinect:
         joints, conf = model.observe(true, skel, sensor=cam.position, seed=seed, episode_id=key, forward=cam.R[2])

@@ -239,7 +239,27 @@ def _aistpp(out: Path, subjects: int, reps: int, seed: int, classes=None) -> Non
     aistpp.write(named, out, splits={"train": seqs[k:], "test": seqs[:k], "ignore": []})
 
 
+def _gesture_streams(out: Path, subjects: int, reps: int, seed: int, classes=None) -> None:
+    """Continuous command takes in the gesture set's format: ``reps`` takes per subject, each a recording whose
+    every frame is in one labelled instance (a command or a command-free stretch, NoCommand); mocap only."""
+    from bench.datasets import gestures
+    from bench.sim.simulate import simulate_command_takes
+
+    if classes is not None:
+        raise ConfigError("gesture-streams: every take holds all eight commands; --classes does not apply")
+    eps = []
+    for take in simulate_command_takes(subjects=subjects, takes=reps, seed=seed):
+        for k, (label, a, b) in enumerate(take.meta["segments"]):
+            rows = slice(a, b + 1)
+            eps.append(canonical(replace(
+                take, id=f"{take.id}_{k:02d}", labels={"action": label, "gesture": label},
+                joints3d=take.joints3d[rows], angles=take.angles[rows] if take.angles is not None else None,
+                meta={"video": take.id, "start_frame": a, "recording_frames": take.num_frames})))
+    gestures.write(eps, out, gestures=[*gestures.GESTURES, gestures.NO_COMMAND])
+
+
 SYNTH: dict[str, Callable[..., None]] = {
+    "gesture-streams": _gesture_streams,
     "kard": _kard, "cad60": partial(_openni, "cad60"), "gestures": _gestures, "dance": _dance, "dlsam": _dlsam,
     "aistpp": _aistpp, "service": partial(_openni, "service"),
 }
@@ -282,6 +302,8 @@ SIM_DATASETS: dict[str, tuple[str, dict[str, int]]] = {
     "kard-sim": ("kard", {"subjects": 10, "reps": 3, "seed": 0}),
     "cad60-sim": ("cad60", {"subjects": 4, "reps": 2, "seed": 0}),
     "gestures-sim": ("gestures", {"subjects": 6, "reps": 2, "seed": 0}),
+    # continuous takes of the same commands between command-free stretches: gesture spotting (bench spotting)
+    "gestures-stream-sim": ("gesture-streams", {"subjects": 6, "reps": 3, "seed": 0}),
     "dance-sim": ("dance", {"subjects": 4, "reps": 1, "seed": 0}),
     "dlsam-sim": ("dlsam", {"subjects": 4, "reps": 1, "seed": 0}),
     "aistpp-sim": ("aistpp", {"subjects": 6, "reps": 2, "seed": 0}),

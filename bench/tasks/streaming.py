@@ -40,12 +40,15 @@ import numpy as np
 from bench.core.errors import ConfigError
 
 __all__ = ["LatencyModel", "TooLate", "schedule", "started", "schedule_and_started", "staleness_ms", "frame_subset", "expand_rows", "hold_rows",
-           "DEFAULT_LATENCIES_MS", "DEFAULT_FRACTIONS"]
+           "DEFAULT_LATENCIES_MS", "DEFAULT_FRACTIONS", "SPOTTING_STRIDE_MS", "SPOTTING_CONFIRM", "PER_FRAME"]
 
 # the deadline curve's grid (ms), 10 points: 0 (offline), about one to four frames at 30 fps, then up to a second
 DEFAULT_LATENCIES_MS = (0.0, 33.0, 67.0, 100.0, 133.0, 200.0, 300.0, 400.0, 600.0, 1000.0)
 # early recognition's grid (bench.report.early): the share of each sequence observed, 10 % steps
 DEFAULT_FRACTIONS = tuple(round(0.1 * k, 1) for k in range(1, 11))
+# gesture spotting's defaults (bench.report.spotting): a decision every 100 ms, 3 agreeing fire a command
+SPOTTING_STRIDE_MS = 100.0
+SPOTTING_CONFIRM = 3
 
 
 class TooLate(ConfigError):
@@ -162,8 +165,8 @@ def staleness_ms(used: np.ndarray, fps: float) -> float:
 
 
 # Episode fields holding one row per frame (what a sub-episode slices)
-_PER_FRAME = ("joints3d", "joints2d", "confidence", "boxes", "track_ids", "angles", "joints3d_true", "head_boxes",
-              "labelled")
+PER_FRAME = ("joints3d", "joints2d", "confidence", "boxes", "track_ids", "angles", "joints3d_true", "head_boxes",
+             "labelled")
 
 
 def frame_subset(episode, frames: np.ndarray):
@@ -182,7 +185,7 @@ def frame_subset(episode, frames: np.ndarray):
         raise ConfigError(f"episode {episode.id!r} has sensor streams (fusion): re-running a filter on some of "
                           "their frames needs methods that read each sample's time stamp, which they do not yet")
     fields = {}
-    for name in _PER_FRAME:
+    for name in PER_FRAME:
         arr = getattr(episode, name)
         if arr is not None and np.asarray(arr).shape[:1] == (t_n,):
             fields[name] = np.asarray(arr)[frames]
