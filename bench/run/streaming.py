@@ -71,12 +71,13 @@ class Streamer:
         time for a scored frame (with the staleness as its ``staleness_ms``)."""
         eps = self.episodes
         if self._predict is not None:
-            plans = {ep.id: schedule_and_started(ep.num_frames, ep.fps, latency_ms) for ep in eps}
+            plans = {ep.id: schedule_and_started(ep.num_frames, ep.fps, latency_ms, self.task.startable(ep))
+                     for ep in eps}
             used = {i: u for i, (u, _) in plans.items()}
             outs = self._predict([frame_subset(ep, plans[ep.id][1]) for ep in eps])
             rows = [expand_rows(p, plans[ep.id][1], ep.num_frames) for ep, p in zip(eps, outs)]
         else:
-            used = {ep.id: schedule(ep.num_frames, ep.fps, latency_ms) for ep in eps}
+            used = {ep.id: schedule(ep.num_frames, ep.fps, latency_ms, self.task.startable(ep)) for ep in eps}
             rows = self._stored
         ages = [a for a in (staleness_ms(used[ep.id], ep.fps) for ep in eps) if np.isfinite(a)]
         stale = float(np.mean(ages)) if ages else float("nan")

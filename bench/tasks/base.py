@@ -92,6 +92,10 @@ class TaskBase:
         raise ConfigError(f"streaming evaluation of the {self.spec.name} task is not implemented yet (keypoints2d "
                           "and fusion are streamed from stored predictions, tracking by re-running its methods)")
 
+    def startable(self, episode: Episode) -> np.ndarray | None:
+        """The frames of ``episode`` a streaming method can start on (a ``(T,)`` mask), None for every frame."""
+        return None
+
     def streamed(self, episode: Episode) -> bool:
         """Whether a deadline curve streams ``episode``: the clean ones by default (a robustness copy, e.g. a
         blurred video, is not a stream of its own)."""

@@ -681,19 +681,28 @@ class Keypoints2DTask(TaskBase):
         out.update({k: float(v) for k, v in r.ratio.items() if np.isfinite(v)})
         return out
 
+    def startable(self, episode: Episode) -> np.ndarray | None:
+        """A sparsely labelled video (PoseTrack18 val): the labelled frames, the only ones with person boxes for a
+        top-down method, so the only ones it can start on."""
+        lab = episode.labelled
+        if lab is None or np.asarray(lab, dtype=bool).all():
+            return None
+        return np.asarray(lab, dtype=bool)
+
     def stream(self, episode: Episode, prediction: Prediction, used: np.ndarray) -> Prediction:
         """Top-down keypoints are per frame: at frame ``i`` each person (by track id, else by slot) gets what was
         predicted for that person at frame ``used[i]``, nothing where the person was not there or ``used[i]`` is
-        -1 (:mod:`bench.tasks.streaming`)."""
-        lab = episode.labelled
-        if lab is not None and not np.asarray(lab, dtype=bool).all():
-            raise ConfigError(f"episode {episode.id!r} of {episode.dataset} labels only some frames: top-down methods "
-                              "get person boxes there only, so the frames between have no outputs to stream")
+        -1 (:mod:`bench.tasks.streaming`); on a sparsely labelled video ``used`` names labelled frames only
+        (:meth:`startable`)."""
         pj, ps = _prediction_arrays(episode, prediction)
         t_n, p_n = pj.shape[:2]
         used = np.asarray(used, dtype=np.int64)
         if used.shape != (t_n,) or (used >= t_n).any():
             raise ConfigError(f"episode {episode.id!r}: expected one source frame per frame ({t_n}), got {used.shape}")
+        can = self.startable(episode)
+        if can is not None and not can[used[used >= 0]].all():
+            raise ConfigError(f"episode {episode.id!r} of {episode.dataset} labels only some frames: top-down methods "
+                              "get person boxes there only, so outputs can come from those frames only")
         tracks = (np.asarray(episode.track_ids) if episode.track_ids is not None
                   else np.broadcast_to(np.arange(p_n), (t_n, p_n)))
         out = np.full_like(pj, np.nan)

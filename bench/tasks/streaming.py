@@ -14,6 +14,10 @@ the method again (:meth:`bench.tasks.base.TaskBase.stream`). The output for fram
 person by person: the person of track ``k`` at frame ``i`` gets what was predicted for track ``k`` at ``j``
 (nothing where ``k`` was not in frame ``j``); without track ids, slot by slot.
 
+On a sparsely labelled video (PoseTrack18 val labels some frames only, and the top-down protocol gives person
+boxes on those alone) the method can start on the labelled frames only (:meth:`bench.tasks.base.TaskBase.startable`):
+when free it starts on the newest labelled frame that has arrived, or waits for the next one.
+
 Times are exact: the frame rate and latencies are rationals (:class:`fractions.Fraction`) so a latency of exactly
 ``k`` frames gives exactly the predictions shifted by ``k`` frames, with no rounding at the ties.
 
@@ -103,23 +107,32 @@ def _rational(x: float | Fraction | str, what: str) -> Fraction:
     return f
 
 
-def _run(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> tuple[Fraction,
-                                                                                                 list[tuple[Fraction, int]]]:
-    """The frame rate and the method's outputs in order, ``(finish time, frame started on)`` (module doc)."""
+def _run(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str,
+         startable: np.ndarray | None = None) -> tuple[Fraction, list[tuple[Fraction, int]]]:
+    """The frame rate and the method's outputs in order, ``(finish time, frame started on)`` (module doc); with
+    ``startable`` (a frame mask) the method starts only on those frames."""
     rate = _rational(fps, "frame rate")
     if rate <= 0:
         raise ConfigError(f"streaming needs a video frame rate > 0, got {fps!r} (still images have no stream)")
     lat = _rational(latency_ms, "latency (ms)") / 1000                       # seconds
+    frames = (np.arange(n_frames) if startable is None
+              else np.flatnonzero(np.asarray(startable, dtype=bool)[:n_frames]))
     # finished outputs in order: (finish time, frame); both increase
     done: list[tuple[Fraction, int]] = []
-    start_frame, start = 0, Fraction(0)
-    while start_frame < n_frames:
+    if not len(frames):
+        return rate, done
+    k = 0                                                                    # index into `frames`
+    start = Fraction(int(frames[0])) / rate
+    while k < len(frames):
         finish = start + lat
-        done.append((finish, start_frame))
-        # the newest frame arrived by `finish` (arrival i / rate <= finish), at least the next one
-        newest = int(finish * rate)                                          # floor: exact for Fractions
-        nxt = max(newest, start_frame + 1)
-        start_frame, start = nxt, max(finish, Fraction(nxt) / rate)
+        done.append((finish, int(frames[k])))
+        # the newest startable frame arrived by `finish` (arrival i / rate <= finish), at least the next one
+        arrived = int(finish * rate)                                         # floor: exact for Fractions
+        if arrived >= n_frames:                                              # the video is over
+            break
+        k = max(int(np.searchsorted(frames, arrived, side="right")) - 1, k + 1)
+        if k < len(frames):
+            start = max(finish, Fraction(int(frames[k])) / rate)
     return rate, done
 
 
@@ -135,23 +148,27 @@ def _used(n_frames: int, rate: Fraction, done: list[tuple[Fraction, int]]) -> np
     return used
 
 
-def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
+def schedule(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str,
+             startable: np.ndarray | None = None) -> np.ndarray:
     """``(n_frames,)`` int: for each frame, the frame whose output is the newest available at its arrival (-1:
     no output yet). The method starts on frame 0 at its arrival; after finishing at ``f`` it starts on the newest
-    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc)."""
-    return schedule_and_started(n_frames, fps, latency_ms)[0]
+    frame arrived by ``f`` that it has not done, or waits for the next arrival (module doc). With ``startable``
+    (a ``(n_frames,)`` mask) it can start only on those frames: a top-down method on a sparsely labelled video,
+    whose person boxes exist on the labelled frames only."""
+    return schedule_and_started(n_frames, fps, latency_ms, startable)[0]
 
 
-def started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str) -> np.ndarray:
+def started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str,
+            startable: np.ndarray | None = None) -> np.ndarray:
     """The frames the method starts on, in order: what a stateful method sees (every frame at latency 0; the
     last ones may finish after the video and never be used)."""
-    return schedule_and_started(n_frames, fps, latency_ms)[1]
+    return schedule_and_started(n_frames, fps, latency_ms, startable)[1]
 
 
-def schedule_and_started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str
-                         ) -> tuple[np.ndarray, np.ndarray]:
+def schedule_and_started(n_frames: int, fps: float | Fraction | str, latency_ms: float | Fraction | str,
+                         startable: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`schedule` and :func:`started` of one run, computed once (a re-run needs both)."""
-    rate, done = _run(int(n_frames), fps, latency_ms)
+    rate, done = _run(int(n_frames), fps, latency_ms, startable)
     return _used(n_frames, rate, done), np.array([f for _, f in done], dtype=np.int64)
 
 

@@ -118,13 +118,49 @@ def test_stale_outputs_follow_the_track_ids_not_the_slots():
     assert np.isnan(streamed.joints2d[0]).all()
 
 
-def test_sparsely_labelled_videos_and_other_tasks_are_refused():
+def test_schedule_on_a_sparsely_labelled_video_starts_on_labelled_frames_only():
+    """Frames 0, 4, 8 labelled, 1.5 frames of compute: it starts on 0 at once, then (frame 1 arrived, unlabelled)
+    waits for 4, then 8; frame i uses the newest of those finished by its arrival."""
+    lab = np.zeros(9, bool)
+    lab[::4] = True
+    np.testing.assert_array_equal(started(9, 30, 50, lab), [0, 4, 8])
+    np.testing.assert_array_equal(schedule(9, 30, 50, lab), [-1, -1, 0, 0, 0, 0, 4, 4, 4])
+    np.testing.assert_array_equal(schedule(9, 30, 0, lab), [0, 0, 0, 0, 4, 4, 4, 4, 8])
+    # at 5 frames (167 ms) it is still busy with 0 when 4 arrives and starts on 4 at 5, so frame 8 uses 0
+    np.testing.assert_array_equal(schedule(9, 30, Fraction(500, 3), lab), [-1] * 5 + [0] * 4)
+    assert len(started(9, 30, 50, np.zeros(9, bool))) == 0
+
+
+def test_a_sparsely_labelled_video_streams_from_its_labelled_frames():
+    """Every 4th frame labelled (PoseTrack18 val's pattern outside its dense middle): at latency 0 the offline
+    score; at k frames, each labelled frame scored with the output of the newest labelled frame finished by then,
+    re-indexed by hand."""
     ep, pred = _video()
     lab = np.zeros(ep.num_frames, bool)
     lab[::4] = True
     sparse = Episode(**{**{f: getattr(ep, f) for f in ep.__dataclass_fields__}, "labelled": lab})
-    with pytest.raises(ConfigError, match="labels only some frames"):
-        TASK.stream(sparse, pred, schedule(ep.num_frames, 30, 0))
+    np.testing.assert_array_equal(TASK.startable(sparse), lab)
+    assert TASK.startable(ep) is None
+    at0 = TASK.stream(sparse, pred, schedule(ep.num_frames, 30, 0, lab))
+    assert TASK.values([sparse], [at0]) == pytest.approx(TASK.values([sparse], [pred]), abs=1e-12)
+    # (frame started on, finish in frames): with k <= 4 a start on 4m is free at 4m and finishes at 4m + k; with
+    # k = 5 the start on 0 ends at 5 (4 has arrived: start it), 4 at 10 (8), 8 at 15 (12), 12 at 20 (20)
+    runs = {1: [(f, f + 1) for f in range(0, 24, 4)], 2: [(f, f + 2) for f in range(0, 24, 4)],
+            5: [(0, 5), (4, 10), (8, 15), (12, 20), (20, 25)]}
+    for k, done in runs.items():
+        source = np.array([max((f for f, fin in done if fin <= i), default=-1) for i in range(ep.num_frames)])
+        streamed = TASK.stream(sparse, pred, schedule(ep.num_frames, 30, Fraction(1000 * k, 30), lab))
+        by_hand = _shifted(sparse, pred, source)
+        np.testing.assert_array_equal(streamed.joints2d[lab], by_hand.joints2d[lab])
+        ours = TASK.values([sparse], [streamed])
+        assert ours == pytest.approx(TASK.values([sparse], [by_hand]), abs=1e-12)
+        assert ours["oks_ap"] < TASK.values([sparse], [pred])["oks_ap"]
+    with pytest.raises(ConfigError, match="labels only some frames"):   # an output of an unlabelled frame
+        TASK.stream(sparse, pred, schedule(ep.num_frames, 30, 20))
+
+
+def test_other_tasks_are_refused():
+    ep, pred = _video()
     from bench.tasks import task_impl
 
     with pytest.raises(ConfigError, match="not implemented yet"):
