@@ -13,7 +13,7 @@ import pytest
 from bench.core.errors import ConfigError
 from bench.report.deadline import streaming_values
 from bench.report.leaderboard import tables
-from bench.run.runner import Cell, planned, rescore, run_cell
+from bench.run.runner import Cell, planned, prepared_episodes, rescore, run_cell
 from bench.run.store import Store
 from bench.tasks import task_impl
 
@@ -95,3 +95,55 @@ def test_bench_run_stream_from_the_command_line(tmp_path: Path) -> None:
     rec = json.loads((tmp_path / "store" / "records" /
                       "fusion__aistpp__all__hold-last__seed0__stream-fixed-50.json").read_text())
     assert rec["key"]["stream"] == "fixed:50"
+
+
+def test_a_posetrack18_video_labelled_every_4th_frame_streams_from_its_labelled_frames(tmp_path: Path) -> None:
+    """PoseTrack18's own files (the adapter and writer of bench.datasets.posetrack18): a 24-frame video of two
+    people walking 6 px a frame, annotated on every 4th frame only (``is_labeled``), as the val set is outside its
+    dense middle. At 100 ms (3 frames) a top-down method is busy with frame 4m until 4m + 3, then waits for the
+    next labelled frame: each labelled frame is scored with the output of the labelled frame 4 before it (none for
+    frame 0), which is the offline cell's stored predictions re-indexed here."""
+    import numpy as np
+
+    from bench.core.types import Episode, Prediction
+    from bench.datasets import posetrack18
+    from bench.datasets.registry import datasets
+    from bench.geometry.skeletons import LAYOUTS
+
+    t_n = 24
+    # the two people: the shipped COCO sample's most complete person, scaled to 120 px and placed side by side
+    coco = [(ep.joints2d[0, p], ep) for ep in datasets.get("coco")().episodes() for p in range(ep.joints2d.shape[1])]
+    person = max(coco, key=lambda c: (np.nan_to_num(c[0][:, 2]) > 0).sum())[0][:, :2]
+    person = (person - np.nanmin(person, 0)) * 120 / np.ptp(person[:, 1])
+    base = np.stack([person + [30 + 160 * p, 40] for p in range(2)])
+    xy = base[None] + np.array([6.0, 0.5]) * np.arange(t_n)[:, None, None, None]
+    lab = np.arange(t_n) % 4 == 0
+    joints = np.concatenate([xy, np.full(xy.shape[:3] + (1,), 1.0)], axis=-1)
+    lo, hi = xy.min(2), xy.max(2)
+    tracks = np.where(lab[:, None], np.arange(2)[None], -1)          # annotations on the labelled frames only
+    src = Episode("000042_mpii_test", "posetrack18", "", 30.0, LAYOUTS["posetrack17"], joints2d=joints,
+                  boxes=np.concatenate([lo, hi - lo], axis=-1), track_ids=tracks, labelled=lab,
+                  frames=np.full((t_n, 240, 400, 3), 90, np.uint8), meta={"vid_id": "000042"})
+    root = tmp_path / "pt18"
+    posetrack18.write([src], root)
+    store = Store(tmp_path / "store")
+    res = run_cell("mean-pose", "posetrack18", store=store, data_root=str(root), pretrain="coco", stream="fixed:100")
+    offline = store.get(res.record.extras["streaming"]["offline_record"])
+    task = task_impl("keypoints2d")
+    (ep,) = [e for e in prepared_episodes(offline, data_root=str(root)) if task.streamed(e)]
+    np.testing.assert_array_equal(ep.labelled, lab)
+    (pred,) = [p for p in store.load_predictions(offline) if p.episode_id == ep.id]
+    source = np.where(np.arange(t_n) >= 4, 4 * (np.arange(t_n) // 4) - 4, -1)
+    shifted_j = np.full_like(pred.joints2d, np.nan)
+    shifted_s = None if pred.scores is None else np.full_like(pred.scores, np.nan)
+    ok = source >= 0
+    shifted_j[ok] = pred.joints2d[source[ok]]
+    if shifted_s is not None:
+        shifted_s[ok] = pred.scores[source[ok]]
+    by_hand = task.values([ep], [Prediction(ep.id, joints2d=shifted_j, scores=shifted_s)])
+    got = {m.name: m.value for m in res.record.metrics}
+    assert {k: got[k] for k in by_hand} == pytest.approx(by_hand, abs=1e-12)
+    assert got["kp_f"] < {m.name: m.value for m in offline.metrics}["kp_f"]   # 4 frames old: 24 px off
+    at0 = run_cell("mean-pose", "posetrack18", store=store, data_root=str(root), pretrain="coco", stream="fixed:0")
+    off = _metrics(offline)
+    assert _metrics(at0.record) == {k: off[k] for k in _metrics(at0.record)}   # the clean video's metrics
