@@ -122,6 +122,10 @@ def _cmd_spotting(args) -> int:
     from bench.core.errors import BenchError, ConfigError
     from bench.report.spotting import print_report, spotting, write_outputs
 
+    if not (args.stride_ms > 0 and args.stride_ms < float("inf")):
+        raise ConfigError(f"--stride-ms: expected a time > 0 ms, got {args.stride_ms:g}")
+    if args.confirm < 1:
+        raise ConfigError(f"--confirm: expected a count >= 1, got {args.confirm}")
     results, skipped, console, seconds = _curves(
         args, "action", "gesture spotting", BenchError,
         lambda path, store: spotting(path, store, stride_ms=args.stride_ms, confirm=args.confirm,

@@ -111,9 +111,14 @@ def test_bench_spotting_end_to_end_on_two_takes(takes, tmp_path, capsys):
     assert model.predict([frame_subset(r.episode, np.arange(15))])[0].label in {*GESTURES, NO_COMMAND}
 
 
-def test_bench_spotting_refuses_sets_without_command_free_time_in_one_line(capsys):
+def test_bench_spotting_refuses_sets_without_command_free_time_in_one_line(capsys, tmp_path):
     from bench.cli import main
 
-    assert main(["spotting", "leaderboards/results/records/action__cad60-sim__loso__majority__seed0.json"]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("error:") and "command-free" in err and err.count("\n") == 1
+    rec = "leaderboards/results/records/action__service-sim__loso__knn-dtw__seed0.json"   # a 2 ms step
+    for argv, said in ((["leaderboards/results/records/action__cad60-sim__loso__majority__seed0.json"],
+                        "command-free"),
+                       ([rec, "--stride-ms", "0"], "--stride-ms"), ([rec, "--stride-ms", "nan"], "--stride-ms"),
+                       ([rec, "--confirm", "0"], "--confirm"), ([rec, "--stride-ms", "1"], "cannot decide")):
+        assert main(["spotting", *argv, "--out", str(tmp_path)]) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("error:") and said in err and err.count("\n") == 1, err
