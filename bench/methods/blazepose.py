@@ -170,6 +170,12 @@ def _native_logs_set_aside():
               "them)", file=sys.stderr)
 
 
+def _close_quietly(landmarker: Any) -> None:
+    """Close a landmarker with its runtime's teardown lines ("DestroyAccelerator") set aside too."""
+    with _native_logs_set_aside():
+        landmarker.close()
+
+
 class BlazePose(Method):
     """MediaPipe BlazePose (full), top-down in each person box; real pretrained weights, no training."""
 
@@ -295,5 +301,5 @@ class BlazePose(Method):
             crop, x0, y0, side = crop_square(img, box, margin, size)
             return self._person(lm.detect(self._mp_image(crop)), x0, y0, side)
 
-        weakref.finalize(step, lm.close)   # the landmarker lives as long as the step
+        weakref.finalize(step, _close_quietly, lm)   # the landmarker lives as long as the step
         return step

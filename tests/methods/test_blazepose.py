@@ -167,5 +167,5 @@ def test_mediapipes_own_log_lines_are_set_aside(tmp_path):
                           str(tmp_path / "s")], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "COLUMNS": "200"})
     assert out.returncode == 0, out.stderr
-    assert "Sparsity tensors" not in out.stderr
+    assert "Sparsity tensors" not in out.stderr and "DestroyAccelerator" not in out.stderr   # load and teardown
     assert out.stderr.count("MediaPipe's runtime logged") == 1
