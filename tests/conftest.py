@@ -1,13 +1,50 @@
-"""Shared fixtures: small factories and the shipped samples (never ../shared)."""
+"""Shared fixtures: small factories and the shipped samples (never ../shared); and a check that the tests leave the
+checkout as they found it (a test that writes into the committed tree, e.g. an analysis command run without
+``--out``, fails the session)."""
 
 from __future__ import annotations
 
+import hashlib
+import subprocess
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "datasets" / "samples"
+
+
+def _tree_state() -> tuple[frozenset[str], str] | None:
+    """The checkout's ``git status`` lines (untracked files included, ignored ones not) and a digest of the tracked
+    changes' content; None outside a git checkout."""
+    try:
+        status = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=all"],
+                                capture_output=True, text=True, timeout=120)
+        diff = subprocess.run(["git", "-C", str(REPO), "diff", "HEAD", "--binary"], capture_output=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if status.returncode or diff.returncode:
+        return None
+    return frozenset(status.stdout.splitlines()), hashlib.sha256(diff.stdout).hexdigest()
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[_TREE] = _tree_state()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    before, after = session.config.stash.get(_TREE, None), _tree_state()
+    if before is None or after is None or after == before:
+        return
+    changed = sorted(before[0] ^ after[0]) or ["(the content of a file already changed before the tests)"]
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if reporter is not None:
+        reporter.write_line("error: the tests changed the checkout (they must write under tmp_path): "
+                            + "; ".join(changed[:10]), red=True)
+    session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+_TREE = pytest.StashKey[tuple[frozenset[str], str] | None]()
 
 
 @pytest.fixture(scope="session")
