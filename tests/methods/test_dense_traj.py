@@ -218,18 +218,22 @@ def test_fit_predict_determinism_and_checkpoint_reuse(gestures, bench_cache):
         step()
 
 
-_AT_CHANCE = pytest.mark.xfail(strict=True, reason="measured: on this 3-subject x 2-take set Fisher vectors "
-                               "without the box filter score exactly chance (0.50 LOSO); the check is kept")
-
-
 @pytest.mark.parametrize("encoding, bbox", [("bovw", False), ("bovw", True), ("vlad", False), ("vlad", True),
-                                            pytest.param("fisher", False, marks=_AT_CHANCE), ("fisher", True)])
+                                            ("fisher", True)])
 def test_learnability_on_two_simulated_gestures(gestures, bench_cache, encoding, bbox, record_property):
     """Leave-one-subject-out on 3 subjects x 2 takes of two gestures: beats chance (0.5) and the majority class."""
     acc = _loso_accuracy(gestures, DenseTrajConfig(encoding=encoding, bbox_filter=bbox))
     record_property("loso_accuracy", acc)
     print(f"dense-traj {encoding} bbox={bbox}: LOSO accuracy {acc:.3f} (chance 0.5)")
     assert acc > 0.5
+
+
+def test_fisher_vectors_without_the_box_filter_stay_at_chance_here(gestures, bench_cache):
+    """A finding, as measured: on this 3-subject x 2-take set Fisher vectors without the box filter do not beat
+    chance (0.50 LOSO), while with it (and every other encoding) they do (the test above)."""
+    acc = _loso_accuracy(gestures, DenseTrajConfig(encoding="fisher", bbox_filter=False))
+    print(f"dense-traj fisher bbox=False: LOSO accuracy {acc:.3f} (chance 0.5)")
+    assert acc <= 0.5
 
 
 def test_online_mode_detects_and_classifies(gestures, bench_cache):
