@@ -4,9 +4,10 @@
     bench run METHOD DATASET [--task T] [--split S] [--seed N] [--limit K] [--preset full] [--pretrain-on D[:S]]
               [--stream measured|fixed:MS|scaled:K] [--store DIR] [--force]
     bench train METHOD DATASET [--split S] [--preset zoo] [--seed N] [--steps N] [--device cpu|cuda] [--out DIR]
+    bench checkpoints list|pack|install [RECORD ... | PACK] [--store DIR] [--out FILE]
     bench suite NAME [--store DIR] [--force]
     bench grid (--suite NAME | --methods A,B --datasets X,Y [--seeds 0,1]) [--executor local|ray] [--workers N]
-               [--address ADDR] [--keep-going] [--store DIR] [--force]
+               [--address ADDR] [--keep-going] [--summary FILE] [--store DIR] [--force]
     bench rescore [RECORD ...] [--store DIR]
     bench compare A B [--check]        (two records or two stores)
     bench latency-check BENCH.json [--ratio 3] [--update]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import time
 from pathlib import Path
 
 from bench.cli.common import (escape, json_flag, new_console, print_json, record_store, rel_path, seed_arg,
@@ -132,6 +133,7 @@ def _cmd_grid(args) -> int:
     from bench.core.progress import progress_bar
 
     progress = progress_bar(console=console)
+    t0 = time.perf_counter()
     with progress:
         bar = progress.add_task("cells", total=len(cells))
 
@@ -142,13 +144,28 @@ def _cmd_grid(args) -> int:
         outcomes = run_grid(cells, store=args.store, executor=args.executor, workers=args.workers,
                             address=args.address, force=args.force, keep_going=args.keep_going,
                             data_root=args.data_root, on_outcome=on_outcome)
-    table = Table("method", "dataset", "task", "seed", "status", "record / error", title="grid")
-    for o in outcomes:
+    wall = time.perf_counter() - t0
+    from bench.run.grid import grid_summary
+    from bench.run.store import Store
+
+    about = {"suite": args.suite, "seeds": args.seeds, "workers": args.workers, "executor": args.executor}
+    summ = grid_summary(outcomes, Store(args.store), wall, about)
+    table = Table("method", "dataset", "task", "seed", "status", "models (folds)", "record / error", title="grid")
+    for o, row in zip(outcomes, summ["cells"]):
         c = o.cell
         table.add_row(escape(c.method), escape(c.dataset), escape(c.task or ""), str(c.seed), o.status,
-                      escape(o.record or ((o.error or "").splitlines() or [""])[0]))
+                      escape(str(row["fits"] or "")), escape(o.record or ((o.error or "").splitlines() or [""])[0]))
     console.print(table)
-    console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed")
+    folds = ", ".join(f"{n} {how}" for how, n in summ["folds"].items()) or "none"
+    console.print(f"{counts['ran']} ran, {counts['skipped']} skipped (already stored), {counts['failed']} failed "
+                  f"in {wall:.0f} s; folds of the cells that ran: {folds}", soft_wrap=True)
+    if args.summary:
+        import json
+
+        from bench.core.files import atomic_write_bytes
+
+        atomic_write_bytes(Path(args.summary), (json.dumps(summ, indent=1, sort_keys=True) + "\n").encode())
+        console.print(f"summary: {rel_path(Path(args.summary))}", soft_wrap=True)
     return 1 if counts["failed"] else 0
 
 
@@ -222,6 +239,9 @@ def add_parsers(sub) -> None:
     grid.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     grid.add_argument("--keep-going", action="store_true", help="record failed cells under failures/ and go on")
     grid.add_argument("--data-root", default=None)
+    grid.add_argument("--summary", default=None, metavar="FILE",
+                      help="write the grid's wall time, each cell's status, run time and how its folds' models were "
+                           "made (trained, loaded from the checkpoint cache, zoo) to FILE as JSON")
     store_opts(grid)
     grid.set_defaults(fn=_cmd_grid)
 

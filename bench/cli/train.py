@@ -1,4 +1,5 @@
-"""`bench train`: train a method into the model zoo (checkpoint, card, training curve), resuming a saved run."""
+"""`bench train`: train a method into the model zoo (checkpoint, card, training curve), resuming a saved run;
+`bench checkpoints`: the fitted models stored cells used, packed from one machine's cache for another's."""
 
 from __future__ import annotations
 
@@ -61,3 +62,85 @@ def add_parsers(sub) -> None:
     tr.add_argument("--out", default=None, help="zoo folder (default models/zoo)")
     tr.add_argument("--data-root", default=None, help="dataset folder (default $BENCH_DATA/NAME or the shipped sample)")
     tr.set_defaults(fn=_cmd_train)
+    _add_checkpoints(sub)
+
+
+def _records(args):
+    """``(stem, record)`` of the record files given, else of every record in the store."""
+    from pathlib import Path
+
+    from bench.cli.common import record_store
+    from bench.core.errors import ConfigError
+    from bench.run.store import Store
+
+    store = Store(record_store(args.records, args.store))
+    if not args.records:
+        return store, [(p.stem, r) for p, r in store.records()]
+    out = []
+    for p in args.records:
+        rec = store.get(Path(p).stem)
+        if rec is None:
+            raise ConfigError(f"no record {Path(p).stem} in store {rel_path(store.root)} (pass --store DIR)")
+        out.append((Path(p).stem, rec))
+    return store, out
+
+
+def _cmd_checkpoints(args) -> int:
+    from pathlib import Path
+
+    from rich.table import Table
+
+    from bench.core.cache import checkpoint_dir
+    from bench.core.errors import ConfigError
+    from bench.run import checkpoints as ck
+
+    console = new_console()
+    if args.action == "install":
+        if len(args.records) != 1:
+            raise ConfigError("bench checkpoints install takes one pack file")
+        counts = ck.install_pack(Path(args.records[0]))
+        console.print(f"{counts['installed']} installed, {counts['replaced']} replaced (other contents), "
+                      f"{counts['present']} already present in {rel_path(checkpoint_dir())}", soft_wrap=True)
+        return 0
+    store, recs = _records(args)
+    files = ck.needed(recs)
+    untracked = sum(ck.record_fits(r) is None for _, r in recs)
+    if args.action == "list":
+        table = Table("checkpoint", "MB", "records", "in this cache", title=f"checkpoints of {len(recs)} record(s)")
+        rows = ck.inventory(files)
+        for r in rows:
+            table.add_row(escape(str(r["file"])), f"{int(r['bytes'] or 0) / 1e6:.1f}", str(r["records"]), str(r["state"]))
+        console.print(table)
+        total = sum(int(r["bytes"] or 0) for r in rows)
+        console.print(f"{len(rows)} checkpoint file(s), {total / 1e6:.1f} MB; "
+                      f"{sum(r['state'] == 'present' for r in rows)} present in {rel_path(checkpoint_dir())}"
+                      + (f"; {untracked} record(s) predate per-fold fits and name none" if untracked else ""),
+                      soft_wrap=True)
+        return 0
+    if args.out is None:
+        raise ConfigError("bench checkpoints pack needs --out FILE")
+    if not files:
+        raise ConfigError(f"the {len(recs)} record(s) name no checkpoint file (nothing was fitted through the cache"
+                          + (f"; {untracked} predate per-fold fits" if untracked else "") + ")")
+    from bench.core.provenance import git_state
+
+    sha, dirty = git_state()
+    manifest = ck.write_pack(files, Path(args.out), about={"git_sha": sha, "git_dirty": dirty,
+                                                          "store": rel_path(store.root), "records": len(recs)})
+    total = sum(int(e["bytes"]) for e in manifest["files"])
+    console.print(f"wrote {rel_path(Path(args.out))}: {len(manifest['files'])} checkpoint(s), {total / 1e6:.1f} MB, "
+                  f"for {len(recs)} record(s)", soft_wrap=True)
+    return 0
+
+
+def _add_checkpoints(sub) -> None:
+    cp = sub.add_parser("checkpoints", help="the fitted models stored cells used: list them, pack them from this "
+                                            "machine's cache, install a pack into another's")
+    cp.add_argument("action", choices=["list", "pack", "install"],
+                    help="list: each checkpoint the records name and whether this cache has it; pack: write them "
+                         "to --out as one tar; install: put a pack's checkpoints into this cache")
+    cp.add_argument("records", nargs="*", help="record files (default: every record in the store); for install, "
+                                               "the pack file")
+    cp.add_argument("--store", default=None, help="results store folder (default leaderboards/results)")
+    cp.add_argument("--out", default=None, help="pack: the tar to write")
+    cp.set_defaults(fn=_cmd_checkpoints)

@@ -29,18 +29,61 @@ so a corrupt cache never fails every later run.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, TypeVar
+from typing import Callable, Iterator, TypeVar
 
 from bench.core.files import atomic_write_bytes
 
 __all__ = ["cache_root", "checkpoint_dir", "cache_path", "fit_path", "set_aside", "load_cached", "load_or_fit",
-           "npz_bytes"]
+           "npz_bytes", "fit_log"]
 
 T = TypeVar("T")
 _MISSING = object()
+_FIT_LOGS: list[list[dict[str, object]]] = []   # the open fit_log() lists, innermost last
+
+
+@contextmanager
+def fit_log() -> Iterator[list[dict[str, object]]]:
+    """Collect what each :func:`load_or_fit` of a model (not of cached features) did while the block runs: one
+    ``{"file", "how", "sha256", "bytes"}`` per fit, ``how`` "loaded" (read from the cache) or "trained" (fitted
+    now, then written; ``file`` None when the cache was off). ``file`` is the name under :func:`checkpoint_dir`,
+    which is what ``bench checkpoints`` packs and installs. Nested logs each see the fits of their block.
+
+    >>> import tempfile; os.environ["BENCH_CACHE"] = tempfile.mkdtemp()
+    >>> with fit_log() as log:
+    ...     _ = load_or_fit(fit_path("m", "c", "f", 0, ".bin"), lambda: b"w", serialise=bytes,
+    ...                     deserialise=lambda p: p.read_bytes())
+    ...     _ = load_or_fit(fit_path("m", "c", "f", 0, ".bin"), lambda: b"w", serialise=bytes,
+    ...                     deserialise=lambda p: p.read_bytes())
+    >>> [(e["file"], e["how"], e["bytes"]) for e in log]
+    [('m-c-f-s0.bin', 'trained', 1), ('m-c-f-s0.bin', 'loaded', 1)]
+    >>> del os.environ["BENCH_CACHE"]
+    """
+    entries: list[dict[str, object]] = []
+    _FIT_LOGS.append(entries)
+    try:
+        yield entries
+    finally:
+        _FIT_LOGS.remove(entries)
+
+
+def _log_fit(path: Path | None, how: str, data: bytes | None) -> None:
+    if not _FIT_LOGS:
+        return
+    name = None
+    if path is not None:
+        try:
+            name = path.relative_to(checkpoint_dir()).as_posix()
+        except ValueError:
+            name = path.name
+    entry = {"file": name, "how": how, "sha256": None if data is None else hashlib.sha256(data).hexdigest(),
+             "bytes": None if data is None else len(data)}
+    for entries in _FIT_LOGS:
+        entries.append(dict(entry))
 
 
 def cache_root() -> Path:
@@ -106,16 +149,26 @@ def npz_bytes(**arrays: object) -> bytes:
 
 
 def load_or_fit(path: Path, fit: Callable[[], T], *, serialise: Callable[[T], bytes],
-                deserialise: Callable[[Path], T], use_cache: bool = True) -> tuple[T, bool]:
+                deserialise: Callable[[Path], T], use_cache: bool = True, model: bool = True) -> tuple[T, bool]:
     """``(value, loaded)``: the cached value at ``path`` (``loaded`` True), else ``fit()``, written atomically as
     ``serialise(value)``. ``deserialise`` reads the file at a path and raises on anything it cannot use; such a
-    file is set aside and the value fitted again. ``use_cache=False`` neither reads nor writes the cache."""
+    file is set aside and the value fitted again. ``use_cache=False`` neither reads nor writes the cache.
+    ``model`` False for cached intermediate results (features), which :func:`fit_log` does not list."""
     path = Path(path)
     if use_cache:
         hit, value = load_cached(path, deserialise)
         if hit:
+            if model and _FIT_LOGS:
+                try:
+                    _log_fit(path, "loaded", path.read_bytes())
+                except OSError:
+                    _log_fit(path, "loaded", None)
             return value, True  # type: ignore[return-value]
     value = fit()
+    data = None
     if use_cache:
-        atomic_write_bytes(path, serialise(value))
+        data = serialise(value)
+        atomic_write_bytes(path, data)
+    if model:
+        _log_fit(path if use_cache else None, "trained", data)
     return value, False

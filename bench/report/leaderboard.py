@@ -25,6 +25,7 @@ from bench.core.types import RunRecord
 from bench.run.zoo import ZOO_PRESET
 from bench.report.ranking import MIN_UNITS, RowStats, flags, rank_note, ranks, row_stats
 from bench.run.store import Store, latency_protocol
+from bench.run.checkpoints import record_fits, summary as fits_summary
 from bench.tasks import TASKS, task_impl
 from bench.tasks.base import ComplexitySection
 
@@ -301,16 +302,21 @@ def cell_times(store: Store) -> str:
         total += wall
         argv = p.get("argv") or []
         workers = argv[argv.index("--workers") + 1] if "--workers" in argv[:-1] else "1"
-        rows.append(f"| {path.stem} | {wall:,.1f} | {p.get('cpu', '?')} x {p.get('cpu_count', '?')} | "
-                    f"{p.get('threads', '?')} | {workers} |")
+        rows.append(f"| {path.stem} | {wall:,.1f} | {fits_summary(record_fits(rec))} | "
+                    f"{p.get('cpu', '?')} x {p.get('cpu_count', '?')} | {p.get('threads', '?')} | {workers} |")
     if not rows:
         return ""
     return ("## Time per cell\n\nWall time of each cell as its record states it (`provenance.wall_time_s`: data "
             "loading, fitting or loading the cached checkpoint, prediction, scoring and latency timing), on the "
             "machine it names, with the threads it had and the number of cells the grid ran at once; for a "
-            "rescored record, the run that made its predictions (`provenance.inference_provenance`). "
+            "rescored record, the run that made its predictions (`provenance.inference_provenance`). `models` says "
+            "how many folds' models the cell trained, loaded from the checkpoint cache (trained before, on this or "
+            "another machine: `bench checkpoints`), loaded from the zoo, or fitted with nothing to cache (k-NN, "
+            "majority: the fit is the training data) (`provenance.fits`; \"not recorded\" in records made before "
+            "it was kept). "
             f"{len(rows)} cells, {total / 60:,.1f} minutes in all.\n\n"
-            "| record | wall time (s) | machine | threads | cells at once |\n|---|---|---|---|---|\n"
+            "| record | wall time (s) | models (folds) | machine | threads | cells at once |\n"
+            "|---|---|---|---|---|---|\n"
             + "\n".join(rows) + "\n")
 
 

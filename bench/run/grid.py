@@ -27,7 +27,7 @@ from bench.run.plugins import load_plugins
 from bench.run.runner import Cell, fits, planned
 from bench.run.zoo import ZOO_PRESET, ZooMissing
 
-__all__ = ["CellOutcome", "expand", "fitting", "run_grid", "EXECUTORS"]
+__all__ = ["CellOutcome", "expand", "fitting", "run_grid", "grid_summary", "EXECUTORS"]
 
 EXECUTORS = ("local", "ray")
 
@@ -159,6 +159,42 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
         raise BenchError(f"cell {first.cell.method} on {first.cell.dataset} (seed {first.cell.seed}) failed: "
                          f"{first.error.splitlines()[0]}; --keep-going records failures and continues")
     return [outcomes[i] for i in sorted(outcomes)]
+
+
+def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
+                 about: dict[str, object] | None = None) -> dict[str, object]:
+    """What a grid did, for ``bench grid --summary``: its wall time, per cell the status, the record's own wall
+    time and how each fold's model was made (:func:`bench.run.checkpoints.record_fits`), and the folds counted by
+    how ("trained", "loaded", "zoo", ...). ``inference_only`` is True when no fold of a cell that ran was trained
+    (every model loaded from the checkpoint cache or the zoo, or nothing to fit); cells skipped as already stored
+    did not run and count apart."""
+    from collections import Counter
+
+    from bench.core.provenance import collect
+    from bench.run.checkpoints import record_fits, summary
+
+    cells, folds = [], Counter()
+    for o in outcomes:
+        row: dict[str, object] = {"method": o.cell.method, "dataset": o.cell.dataset, "task": o.cell.task,
+                                  "seed": o.cell.seed, "stream": o.cell.stream, "status": o.status,
+                                  "record": o.record, "wall_s": None, "fits": None}
+        if o.record is not None:
+            rec = store.get(Path(o.record).stem)
+            if rec is not None:
+                fits = record_fits(rec)
+                row["wall_s"] = rec.provenance.get("wall_time_s")
+                row["fits"] = summary(fits)
+                if o.status == "ran" and fits is not None:
+                    folds.update(str(f.get("how")) for f in fits)
+        if o.status == "failed":
+            row["error"] = (o.error or "").splitlines()[0] if o.error else None
+        cells.append(row)
+    status = Counter(o.status for o in outcomes)
+    return {"what": "bench grid", **(about or {}), "wall_s": round(wall_s, 3), "cells": cells,
+            "status": dict(sorted(status.items())), "folds": dict(sorted(folds.items())),
+            "inference_only": status.get("ran", 0) > 0 and folds.get("trained", 0) == 0 and folds.get("mixed", 0) == 0
+            and status.get("failed", 0) == 0,
+            "machine": {k: v for k, v in collect(wall_s).items() if k not in ("argv", "wall_time_s")}}
 
 
 def _sources(cell: Cell, data_root: str | None):

@@ -18,6 +18,7 @@ from typing import Callable, Sequence
 from bench.methods.base import Method, config_hash
 from bench.core.errors import ConfigError, MethodError, did_you_mean
 from bench.metrics.latency import measure_latency
+from bench.core.cache import fit_log
 from bench.core.provenance import collect
 from bench.methods.registry import methods
 from bench.run.plugins import load_plugins
@@ -335,6 +336,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     impl, method_cls = plan.impl, plan.method_cls
     test_eps: list[Episode] = []
     preds: list[Prediction] = []
+    fits: list[dict[str, object]] = []
     pre = None if plan.zoo is not None else _prepared_pretrain(plan, seed)
     n_folds = len(plan.folds)
     with progress_bar(progress) as bar:
@@ -346,7 +348,9 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
 
         for k, (train, test) in enumerate(plan.folds, start=1):
             # one model per fold: cross-validation never lets a model see its test subject
-            model = _fold_model(plan, pre, train, seed, lambda what: stage(k, what))
+            with fit_log() as log:
+                model = _fold_model(plan, pre, train, seed, lambda what: stage(k, what))
+            fits.append(fold_fits(plan.zoo is not None, bool(train) or pre is not None, log))
             stage(k, f"predicting {len(test)} episodes")
             fold_eps = impl.prepare(test, seed)
             preds.extend(_predict(model, fold_eps, bar))
@@ -375,11 +379,28 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
     pred_ref = store.write_predictions(plan.stem, preds)
     record = RunRecord(
         schema_version=SCHEMA_VERSION, key=plan.key, metrics=tuple(metrics), latency=lat, complexity=complexity,
-        provenance=_provenance(plan, time.perf_counter() - t_start), predictions=pred_ref, config=model.config_dict(),
+        provenance={**_provenance(plan, time.perf_counter() - t_start), "fits": fits}, predictions=pred_ref,
+        config=model.config_dict(),
         synthetic=plan.dataset.synthetic, n_episodes=sum(len(test) for _, test in plan.folds), extras=extras,
     )
     path = store.write_record(plan.stem, record)
     return CellResult(record, path, skipped=False)
+
+
+def fold_fits(zoo: bool, fitted: bool, log: list[dict[str, object]]) -> dict[str, object]:
+    """What one fold's model was: ``how`` is "zoo" (a published checkpoint), "loaded" (every fit read from the
+    checkpoint cache), "trained" (every fit made in this run), "mixed", "fitted" (fitted in the run with nothing
+    to cache: its fit is a table of the training data, e.g. k-NN or majority) or "none" (nothing to fit); ``files``
+    are the cache's checkpoints the fold read or wrote (what ``bench checkpoints pack`` gathers).
+
+    >>> fold_fits(False, True, [{"file": "a.pt", "how": "loaded", "sha256": "0", "bytes": 1}])["how"]
+    'loaded'
+    >>> [fold_fits(True, False, [])["how"], fold_fits(False, True, [])["how"], fold_fits(False, False, [])["how"]]
+    ['zoo', 'fitted', 'none']
+    """
+    hows = {str(e["how"]) for e in log}
+    how = ("zoo" if zoo else "mixed" if len(hows) > 1 else hows.pop() if hows else "fitted" if fitted else "none")
+    return {"how": how, "files": [dict(e) for e in log]}
 
 
 def _provenance(plan: _Plan, wall_s: float) -> dict[str, object]:

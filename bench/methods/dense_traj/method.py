@@ -153,7 +153,7 @@ def video_features(ep: Episode, cfg: DenseTrajConfig, *, use_cache: bool = True)
     _FRAME_HASHES[ident] = key
     tr, _ = load_or_fit(_feature_path(key), lambda: extract(grey, cfg.track_params(), to_original=width / grey.shape[2],
                                                             frame_step=cfg.frame_step),
-                        serialise=_feature_bytes, deserialise=_read_features, use_cache=use_cache)
+                        serialise=_feature_bytes, deserialise=_read_features, use_cache=use_cache, model=False)
     return tr, key
 
 

@@ -1,0 +1,241 @@
+"""Which fitted models a stored cell used, and packs of them for another machine (``bench checkpoints``).
+
+Every cell's record says per fold what its model was (``provenance.fits``, written by the runner from
+:func:`bench.core.cache.fit_log`): trained in the run, loaded from the checkpoint cache, a zoo checkpoint, or
+nothing to fit; with the cache files it read or wrote and their sha256. From that:
+
+- :func:`needed` lists the checkpoint files a set of records used;
+- :func:`write_pack` gathers them from this machine's cache into one tar (``MANIFEST.json`` first, then
+  ``checkpoints/<file>``), each checked against the sha256 its records name;
+- :func:`install_pack` puts a pack's files into another machine's cache, so the same cells there load every
+  fold's model instead of training it (the suite "with checkpoints", inference only).
+
+A pack is read as hostile input: uncompressed tar only, regular members with plain names, each no larger than the
+manifest says and no larger than :data:`MAX_FILE_BYTES`, its sha256 checked before anything is written; each file
+lands in the cache atomically, so an interrupted install leaves whole files or none.
+
+>>> rec_fits = [{"how": "loaded", "files": [{"file": "a.pt", "how": "loaded", "sha256": "ab", "bytes": 3}]},
+...             {"how": "zoo", "files": []}]
+>>> summary(rec_fits)
+'loaded 1, zoo 1'
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import re
+import tarfile
+from collections import Counter
+from pathlib import Path
+from typing import Iterable, Sequence
+
+from bench.core.cache import checkpoint_dir
+from bench.core.errors import ConfigError
+from bench.core.files import atomic_write_bytes
+from bench.core.types import RunRecord
+
+__all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "install_pack", "PACK_FORMAT",
+           "MAX_FILE_BYTES", "MAX_MEMBERS"]
+
+PACK_FORMAT = "hri-bench-checkpoints"
+PACK_VERSION = 1
+MANIFEST = "MANIFEST.json"
+MAX_FILE_BYTES = 1 << 30          # one checkpoint file: 1 GiB at most
+MAX_MEMBERS = 100_000
+_MAX_MANIFEST = 16 << 20
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,199}")
+_SHA = re.compile(r"[0-9a-f]{64}")
+_NESTED = ("inference_provenance", "offline_provenance")   # a re-scored or streamed record keeps its source's
+
+
+def record_fits(record: RunRecord) -> list[dict[str, object]] | None:
+    """The record's per-fold fits (the computing run's, through re-scoring and streaming), or None when the
+    record predates them."""
+    prov: object = record.provenance
+    while isinstance(prov, dict):
+        if isinstance(prov.get("fits"), list):
+            return prov["fits"]
+        prov = next((prov[k] for k in _NESTED if isinstance(prov.get(k), dict)), None)
+    return None
+
+
+def summary(fits: Sequence[dict[str, object]] | None) -> str:
+    """``"trained 6"``, ``"loaded 5, trained 1"``, ``"zoo 1"``, ...: how many folds' models were made how."""
+    if fits is None:
+        return "not recorded"
+    counts = Counter(str(f.get("how")) for f in fits)
+    return ", ".join(f"{how} {n}" for how, n in sorted(counts.items())) or "no folds"
+
+
+def needed(records: Iterable[tuple[str | Path, RunRecord]]) -> dict[str, dict[str, object]]:
+    """``file -> {"sha256", "bytes", "records"}`` over the cache files that the records' folds read or wrote
+    (``records``: ``(stem or record path, record)`` pairs, e.g. ``Store.records()``). A file two records name with
+    different contents is refused (the cache holds one file per name)."""
+    out: dict[str, dict[str, object]] = {}
+    for where, rec in records:
+        stem = where.stem if isinstance(where, Path) else where
+        for fold in record_fits(rec) or []:
+            for entry in fold.get("files", []) or []:
+                name, sha = entry.get("file"), entry.get("sha256")
+                if not isinstance(name, str) or not isinstance(sha, str):
+                    continue              # fitted with the cache off: nothing to pack
+                have = out.setdefault(name, {"sha256": sha, "bytes": entry.get("bytes"), "records": []})
+                if have["sha256"] != sha:
+                    raise ConfigError(f"checkpoint {name}: record {stem} names sha256 {sha[:12]}, another record "
+                                      f"{have['records'][0]} names {str(have['sha256'])[:12]}; pack them apart")
+                if stem not in have["records"]:
+                    have["records"].append(stem)  # type: ignore[union-attr]
+    return dict(sorted(out.items()))
+
+
+def _sha_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def inventory(files: dict[str, dict[str, object]], cache: Path | None = None) -> list[dict[str, object]]:
+    """Per needed file: ``state`` "present" (in the cache with the records' sha256), "different" (in the cache,
+    other contents) or "missing"."""
+    cache = checkpoint_dir() if cache is None else cache
+    rows = []
+    for name, info in files.items():
+        path = cache / name
+        state = "missing" if not path.is_file() else "present" if _sha_file(path) == info["sha256"] else "different"
+        rows.append({"file": name, "bytes": info["bytes"], "records": len(info["records"]), "state": state})  # type: ignore[arg-type]
+    return rows
+
+
+def write_pack(files: dict[str, dict[str, object]], out: Path, *, cache: Path | None = None,
+               about: dict[str, object] | None = None) -> dict[str, object]:
+    """Write the pack of ``files`` (from :func:`needed`) to ``out`` atomically; returns its manifest. Every file
+    must be in the cache with the sha256 its records name (else one error naming the file)."""
+    cache = checkpoint_dir() if cache is None else cache
+    problems = [r for r in inventory(files, cache) if r["state"] != "present"]
+    if problems:
+        p = problems[0]
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(f"checkpoint {p['file']} is {p['state']} in {cache}{more}: the records' checkpoints "
+                          f"must be in this machine's cache to pack them (run the cells here first)")
+    manifest = {"format": PACK_FORMAT, "version": PACK_VERSION, **(about or {}),
+                "files": [{"file": name, "sha256": info["sha256"], "bytes": (cache / name).stat().st_size,
+                           "records": info["records"]} for name, info in files.items()]}
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w", format=tarfile.PAX_FORMAT) as tar:
+        _add(tar, MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        for entry in manifest["files"]:
+            _add(tar, f"checkpoints/{entry['file']}", (cache / str(entry["file"])).read_bytes())
+    atomic_write_bytes(Path(out), buf.getvalue())
+    return manifest
+
+
+def _add(tar: tarfile.TarFile, name: str, data: bytes) -> None:
+    info = tarfile.TarInfo(name)
+    info.size, info.mode, info.mtime = len(data), 0o644, 0      # canonical: the same files give the same bytes
+    tar.addfile(info, io.BytesIO(data))
+
+
+def _manifest(raw: bytes, where: str) -> dict[str, dict[str, object]]:
+    try:
+        doc = json.loads(raw)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{where}: {MANIFEST} is not JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != PACK_FORMAT:
+        raise ConfigError(f"{where}: {MANIFEST}: expected \"format\": \"{PACK_FORMAT}\"")
+    if doc.get("version") != PACK_VERSION:
+        raise ConfigError(f"{where}: {MANIFEST}: version {doc.get('version')!r}, expected {PACK_VERSION}")
+    files = doc.get("files")
+    if not isinstance(files, list):
+        raise ConfigError(f"{where}: {MANIFEST}: \"files\" must be a list")
+    out: dict[str, dict[str, object]] = {}
+    for i, e in enumerate(files):
+        if not isinstance(e, dict):
+            raise ConfigError(f"{where}: {MANIFEST}: files[{i}] must be an object")
+        name, sha, size = e.get("file"), e.get("sha256"), e.get("bytes")
+        if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
+            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].file must be a plain file name, got {name!r:.80}")
+        if not isinstance(sha, str) or not _SHA.fullmatch(sha):
+            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].sha256 must be 64 hex digits")
+        if not isinstance(size, int) or isinstance(size, bool) or not 0 <= size <= MAX_FILE_BYTES:
+            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].bytes must be an integer from 0 to {MAX_FILE_BYTES}")
+        if name in out:
+            raise ConfigError(f"{where}: {MANIFEST}: files[{i}]: {name} is listed twice")
+        out[name] = {"sha256": sha, "bytes": size}
+    return out
+
+
+def install_pack(pack: Path, *, cache: Path | None = None) -> dict[str, int]:
+    """Install ``pack``'s checkpoints into the cache; returns counts of "installed", "replaced" (a file of the
+    same name with other contents) and "present" (already there, the same). Nothing is written until a file's
+    size and sha256 match its manifest entry; the whole pack is checked to be complete before it returns."""
+    pack = Path(pack)
+    cache = checkpoint_dir() if cache is None else cache
+    where = str(pack)
+    counts = {"installed": 0, "replaced": 0, "present": 0}
+    try:
+        tar = tarfile.open(pack, mode="r:")     # uncompressed only: no decompression to bound
+    except FileNotFoundError:
+        raise ConfigError(f"{where}: no such file") from None
+    except (tarfile.TarError, OSError) as exc:
+        raise ConfigError(f"{where}: expected an uncompressed tar made by bench checkpoints pack ({exc})") from None
+    seen: set[str] = set()
+    with tar:
+        files: dict[str, dict[str, object]] | None = None
+        try:
+            for n, member in enumerate(tar):
+                if n >= MAX_MEMBERS:
+                    raise ConfigError(f"{where}: more than {MAX_MEMBERS} members")
+                if not member.isreg():
+                    raise ConfigError(f"{where}: member {member.name!r:.80}: expected a regular file")
+                if files is None:
+                    if member.name != MANIFEST or member.size > _MAX_MANIFEST:
+                        raise ConfigError(f"{where}: the first member must be {MANIFEST} (at most {_MAX_MANIFEST} "
+                                          f"bytes), found {member.name!r:.80}")
+                    files = _manifest(_read(tar, member, member.size, where), where)
+                    continue
+                name = member.name.removeprefix("checkpoints/")
+                entry = files.get(name) if member.name.startswith("checkpoints/") else None
+                if entry is None or name in seen:
+                    raise ConfigError(f"{where}: member {member.name!r:.80} is not a file its {MANIFEST} lists "
+                                      f"(or is there twice)")
+                if member.size != entry["bytes"]:
+                    raise ConfigError(f"{where}: member {member.name}: {member.size} bytes, its manifest says "
+                                      f"{entry['bytes']}")
+                data = _read(tar, member, int(entry["bytes"]), where)  # type: ignore[arg-type]
+                if hashlib.sha256(data).hexdigest() != entry["sha256"]:
+                    raise ConfigError(f"{where}: member {member.name}: sha256 differs from its manifest (a damaged "
+                                      f"pack); nothing of this file was installed")
+                seen.add(name)
+                target = cache / name
+                if target.is_file():
+                    if _sha_file(target) == entry["sha256"]:
+                        counts["present"] += 1
+                        continue
+                    counts["replaced"] += 1
+                else:
+                    counts["installed"] += 1
+                atomic_write_bytes(target, data)
+        except (tarfile.TarError, EOFError) as exc:
+            raise ConfigError(f"{where}: the tar is damaged or cut short ({exc})") from None
+    if files is None:
+        raise ConfigError(f"{where}: an empty pack (no {MANIFEST})")
+    missing = sorted(set(files) - seen)
+    if missing:
+        raise ConfigError(f"{where}: {len(missing)} file(s) its {MANIFEST} lists are not in it, first {missing[0]} "
+                          f"(a pack cut short?); the {len(seen)} complete file(s) before it were installed")
+    return counts
+
+
+def _read(tar: tarfile.TarFile, member: tarfile.TarInfo, limit: int, where: str) -> bytes:
+    fh = tar.extractfile(member)
+    if fh is None:
+        raise ConfigError(f"{where}: member {member.name!r:.80} cannot be read")
+    data = fh.read(limit + 1)
+    if len(data) != member.size or len(data) > limit:
+        raise ConfigError(f"{where}: member {member.name!r:.80}: expected {member.size} bytes, read {len(data)} "
+                          f"(a pack cut short?)")
+    return data
