@@ -71,6 +71,7 @@ def test_trained_then_loaded_then_installed_elsewhere(tiny, monkeypatch):
     assert _metrics(there) == _metrics(first)
     summ = grid_summary(c, there, 3.0)
     assert summ["inference_only"] is True and summ["folds"] == {"fitted": 2, "loaded": 2}
+    assert summ["checkpoints"] == {"files": 2, "bytes": sum(int(v["bytes"]) for v in files.values())}
     assert [row["fits"] for row in summ["cells"]] == ["loaded 2", "fitted 2"]
 
 

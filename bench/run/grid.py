@@ -165,7 +165,8 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
                  about: dict[str, object] | None = None) -> dict[str, object]:
     """What a grid did, for ``bench grid --summary``: its wall time, per cell the status, the record's own wall
     time and how each fold's model was made (:func:`bench.run.checkpoints.record_fits`), and the folds counted by
-    how ("trained", "loaded", "zoo", ...). ``inference_only`` is True when no fold of a cell that ran was trained
+    how ("trained", "loaded", "zoo", ...), and the checkpoint-cache files those folds read or wrote (count and
+    bytes: what ``bench checkpoints pack`` over the grid's records gathers). ``inference_only`` is True when no fold of a cell that ran was trained
     (every model loaded from the checkpoint cache or the zoo, or nothing to fit); cells skipped as already stored
     did not run and count apart."""
     from collections import Counter
@@ -173,7 +174,7 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
     from bench.core.provenance import collect
     from bench.run.checkpoints import record_fits, summary
 
-    cells, folds = [], Counter()
+    cells, folds, files = [], Counter(), {}
     for o in outcomes:
         row: dict[str, object] = {"method": o.cell.method, "dataset": o.cell.dataset, "task": o.cell.task,
                                   "seed": o.cell.seed, "stream": o.cell.stream, "status": o.status,
@@ -186,12 +187,15 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
                 row["fits"] = summary(fits)
                 if o.status == "ran" and fits is not None:
                     folds.update(str(f.get("how")) for f in fits)
+                    files.update({e["file"]: e.get("bytes") or 0 for f in fits for e in f.get("files", [])
+                                  if e.get("file")})
         if o.status == "failed":
             row["error"] = (o.error or "").splitlines()[0] if o.error else None
         cells.append(row)
     status = Counter(o.status for o in outcomes)
     return {"what": "bench grid", **(about or {}), "wall_s": round(wall_s, 3), "cells": cells,
             "status": dict(sorted(status.items())), "folds": dict(sorted(folds.items())),
+            "checkpoints": {"files": len(files), "bytes": int(sum(files.values()))},
             "inference_only": status.get("ran", 0) > 0 and folds.get("trained", 0) == 0 and folds.get("mixed", 0) == 0
             and status.get("failed", 0) == 0,
             "machine": {k: v for k, v in collect(wall_s).items() if k not in ("argv", "wall_time_s")}}
