@@ -166,3 +166,17 @@ def test_pack_refuses_a_checkpoint_this_cache_lacks(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="m-a-b-s0.pt is missing"):
         ck.write_pack(files, tmp_path / "x.tar")
     assert not (tmp_path / "x.tar").exists()
+
+
+def test_what_learns():
+    """A fold of a method that keeps the base class's fit says "none", not "fitted"; the tracker learns when its
+    pose source does."""
+    from bench.methods.registry import methods
+
+    learns = {m: methods.get(m)(seed=0).learns() if m != "pose-tracker" else None
+              for m in ("blazepose", "hold-last", "ekf", "knn-dtw", "majority", "mean-pose", "skeleton-cnn")}
+    assert learns == {"blazepose": False, "hold-last": False, "ekf": False, "knn-dtw": True, "majority": True,
+                      "mean-pose": True, "skeleton-cnn": True}
+    tracker = methods.get("pose-tracker")
+    assert [tracker(tracker.Config(pose_source=s), seed=0).learns() for s in ("oracle-noisy", "blazepose",
+                                                                                  "mc-hrnet-am")] == [False, False, True]

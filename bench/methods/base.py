@@ -103,6 +103,11 @@ class Method:
     def fit(self, train: Sequence[Episode], task: str) -> None:
         """Learn from ``train``. Filters and references need nothing."""
 
+    def learns(self) -> bool:
+        """Whether ``fit`` learns anything (a method that keeps the base class's ``fit`` does not); what a
+        record's per-fold ``fits`` says of a fold that neither trained nor loaded a checkpoint."""
+        return type(self).fit is not Method.fit
+
     def pretrain(self, episodes: Sequence[Episode], task: str) -> None:
         """Learn from another dataset's episodes before ``fit`` (paper 001 pre-trains on AIST++)."""
         self.fit(episodes, task)

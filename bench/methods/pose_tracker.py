@@ -185,6 +185,10 @@ class PoseTracker(Method):
     def load_zoo(self, path) -> None:
         self._pose_method().load(path)
 
+    def learns(self) -> bool:
+        src = self._pose_method()
+        return src is not None and src.learns()
+
     def fit(self, train: Sequence[Episode], task: str) -> None:
         if task not in self.tasks:
             raise ConfigError(f"{self.name} supports task 'tracking', got {task!r}")

@@ -350,7 +350,7 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
             # one model per fold: cross-validation never lets a model see its test subject
             with fit_log() as log:
                 model = _fold_model(plan, pre, train, seed, lambda what: stage(k, what))
-            fits.append(fold_fits(plan.zoo is not None, bool(train) or pre is not None, log))
+            fits.append(fold_fits(plan.zoo is not None, (bool(train) or pre is not None) and model.learns(), log))
             stage(k, f"predicting {len(test)} episodes")
             fold_eps = impl.prepare(test, seed)
             preds.extend(_predict(model, fold_eps, bar))
@@ -390,7 +390,8 @@ def _execute(plan: _Plan, store: Store, seed: int, progress: bool, latency: Late
 def fold_fits(zoo: bool, fitted: bool, log: list[dict[str, object]]) -> dict[str, object]:
     """What one fold's model was: ``how`` is "zoo" (a published checkpoint), "loaded" (every fit read from the
     checkpoint cache), "trained" (every fit made in this run), "mixed", "fitted" (fitted in the run with nothing
-    to cache: its fit is a table of the training data, e.g. k-NN or majority) or "none" (nothing to fit); ``files``
+    to cache: its fit is a table of the training data, e.g. k-NN or majority, or a few statistics, e.g. the angle
+    filter's noise) or "none" (nothing to fit: filters, pretrained references, no training side); ``files``
     are the cache's checkpoints the fold read or wrote (what ``bench checkpoints pack`` gathers).
 
     >>> fold_fits(False, True, [{"file": "a.pt", "how": "loaded", "sha256": "0", "bytes": 1}])["how"]
