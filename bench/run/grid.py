@@ -177,7 +177,8 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
     cells, folds, files = [], Counter(), {}
     for o in outcomes:
         row: dict[str, object] = {"method": o.cell.method, "dataset": o.cell.dataset, "task": o.cell.task,
-                                  "seed": o.cell.seed, "stream": o.cell.stream, "status": o.status,
+                                  "split": o.cell.split, "seed": o.cell.seed, "preset": o.cell.preset,
+                                  "pretrain": o.cell.pretrain, "stream": o.cell.stream, "status": o.status,
                                   "record": o.record, "wall_s": None, "fits": None}
         if o.record is not None:
             rec = store.get(Path(o.record).stem)
