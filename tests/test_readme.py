@@ -230,6 +230,10 @@ _NOT_RUN = {
     "compare leaderboards/results /tmp/new": "needs the smoke suite's store; CI runs it",
     "rescore --store /tmp/copy": "re-scores all 68 records (minutes); tests/test_grid.py covers rescore",
     "export lerobot": "needs the separate LeRobot environment (make lerobot-test)",
+    "grid --suite full": "the whole suite (tens of minutes); tests/test_checkpoints.py runs the same path on two cells",
+    "checkpoints pack --store /tmp/full": "needs the full suite's store; tests/test_checkpoints.py packs a grid's",
+    "checkpoints install /tmp/full.tar": "needs that pack; tests/test_checkpoints.py installs one into an empty cache",
+    "compare /tmp/full /tmp/again": "needs both full-suite stores; tests/test_checkpoints.py compares the grids' records",
 }
 # bare, these rebuild a whole committed analysis over the store (minutes); their quick forms in the README run
 _NOT_RUN_EXACT = {
