@@ -87,6 +87,18 @@ def record_store(paths, store: str | None) -> str | None:
     return str(own)
 
 
+def named_records(store, records) -> list[Path]:
+    """The record files named on the command line as paths, each checked to be a record of ``store`` (one error
+    line naming the first that is not)."""
+    from bench.core.errors import ConfigError
+
+    paths = [Path(p) for p in records]
+    for path in paths:
+        if store.get(path.stem) is None:
+            raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
+    return paths
+
+
 def print_json(obj: object) -> None:
     """``--json``: one JSON document on stdout, for scripts (paths and other objects as strings)."""
     import json

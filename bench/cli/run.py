@@ -6,8 +6,8 @@ import re
 import time
 from pathlib import Path
 
-from bench.cli.common import (escape, json_flag, new_console, print_json, record_store, rel_path, seed_arg,
-                              seed_list)
+from bench.cli.common import (escape, json_flag, named_records, new_console, print_json, record_store, rel_path,
+                              seed_arg, seed_list)
 from bench.core.errors import ConfigError
 
 
@@ -174,10 +174,7 @@ def _cmd_rescore(args) -> int:
     from bench.run.runner import rescore
 
     store = Store(record_store(args.records, args.store))     # record files: their own store
-    paths = [Path(p) for p in args.records] or [p for p, _ in store.records()]
-    for path in paths:
-        if store.get(path.stem) is None:
-            raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
+    paths = named_records(store, args.records) or [p for p, _ in store.records()]
     console = new_console()
     counts = {"unchanged": 0, "rescored": 0, "refused": 0}
     for path in paths:

@@ -42,19 +42,12 @@ def _curves(args, task: str, what: str, errors, make) -> tuple[list, list[tuple[
     seconds)``. A named record that cannot be drawn is an error."""
     import time
 
-    from bench.cli.common import record_store
-    from bench.core.errors import ConfigError
+    from bench.cli.common import named_records, record_store
     from bench.core.progress import progress_bar
     from bench.run.store import Store
 
     store = Store(record_store(args.records, args.store))
-    if args.records:
-        paths = [Path(p) for p in args.records]
-        for path in paths:
-            if store.get(path.stem) is None:
-                raise ConfigError(f"no record {path.stem} in store {rel_path(store.root)} (pass --store DIR)")
-    else:
-        paths = [p for p, r in store.records() if r.key.task == task]
+    paths = named_records(store, args.records) or [p for p, r in store.records() if r.key.task == task]
     console = new_console()
     t0 = time.perf_counter()
     curves, skipped = [], []

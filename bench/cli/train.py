@@ -66,23 +66,14 @@ def add_parsers(sub) -> None:
 
 
 def _records(args):
-    """``(stem, record)`` of the record files given, else of every record in the store."""
-    from pathlib import Path
-
-    from bench.cli.common import record_store
-    from bench.core.errors import ConfigError
+    """``(path, record)`` of the record files given, else of every record in the store."""
+    from bench.cli.common import named_records, record_store
     from bench.run.store import Store
 
     store = Store(record_store(args.records, args.store))
     if not args.records:
-        return store, [(p.stem, r) for p, r in store.records()]
-    out = []
-    for p in args.records:
-        rec = store.get(Path(p).stem)
-        if rec is None:
-            raise ConfigError(f"no record {Path(p).stem} in store {rel_path(store.root)} (pass --store DIR)")
-        out.append((Path(p).stem, rec))
-    return store, out
+        return store, store.records()
+    return store, [(p, store.get(p.stem)) for p in named_records(store, args.records)]
 
 
 def _cmd_checkpoints(args) -> int:

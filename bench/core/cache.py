@@ -29,7 +29,6 @@ so a corrupt cache never fails every later run.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import sys
 from contextlib import contextmanager
@@ -37,6 +36,7 @@ from pathlib import Path
 from typing import Callable, Iterator, TypeVar
 
 from bench.core.files import atomic_write_bytes
+from bench.core.hashing import bytes_hash
 
 __all__ = ["cache_root", "checkpoint_dir", "cache_path", "fit_path", "set_aside", "load_cached", "load_or_fit",
            "npz_bytes", "fit_log"]
@@ -80,7 +80,7 @@ def _log_fit(path: Path | None, how: str, data: bytes | None) -> None:
             name = path.relative_to(checkpoint_dir()).as_posix()
         except ValueError:
             name = path.name
-    entry = {"file": name, "how": how, "sha256": None if data is None else hashlib.sha256(data).hexdigest(),
+    entry = {"file": name, "how": how, "sha256": None if data is None else bytes_hash(data, None),
              "bytes": None if data is None else len(data)}
     for entries in _FIT_LOGS:
         entries.append(dict(entry))

@@ -31,9 +31,11 @@ from collections import Counter
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from bench.core import safe_io
 from bench.core.cache import checkpoint_dir
 from bench.core.errors import ConfigError
 from bench.core.files import atomic_write_bytes
+from bench.core.hashing import bytes_hash
 from bench.core.types import RunRecord
 
 __all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "install_pack", "PACK_FORMAT",
@@ -92,9 +94,7 @@ def needed(records: Iterable[tuple[str | Path, RunRecord]]) -> dict[str, dict[st
 
 def _sha_file(path: Path) -> str:
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
+    safe_io.update_hash(h, path)
     return h.hexdigest()
 
 
@@ -115,20 +115,25 @@ def write_pack(files: dict[str, dict[str, object]], out: Path, *, cache: Path | 
     """Write the pack of ``files`` (from :func:`needed`) to ``out`` atomically; returns its manifest. Every file
     must be in the cache with the sha256 its records name (else one error naming the file)."""
     cache = checkpoint_dir() if cache is None else cache
-    problems = [r for r in inventory(files, cache) if r["state"] != "present"]
+    data, problems = {}, []
+    for name, info in files.items():              # each file read once: checked here, packed below
+        path = cache / name
+        blob = path.read_bytes() if path.is_file() else None
+        data[name] = blob
+        if blob is None or bytes_hash(blob, None) != info["sha256"]:
+            problems.append((name, "missing" if blob is None else "different"))
     if problems:
-        p = problems[0]
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise ConfigError(f"checkpoint {p['file']} is {p['state']} in {cache}{more}: the records' checkpoints "
+        (name, state), more = problems[0], f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(f"checkpoint {name} is {state} in {cache}{more}: the records' checkpoints "
                           f"must be in this machine's cache to pack them (run the cells here first)")
     manifest = {"format": PACK_FORMAT, "version": PACK_VERSION, **(about or {}),
-                "files": [{"file": name, "sha256": info["sha256"], "bytes": (cache / name).stat().st_size,
+                "files": [{"file": name, "sha256": info["sha256"], "bytes": len(data[name]),  # type: ignore[arg-type]
                            "records": info["records"]} for name, info in files.items()]}
     buf = io.BytesIO()
     with tarfile.open(fileobj=buf, mode="w", format=tarfile.PAX_FORMAT) as tar:
         _add(tar, MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
-        for entry in manifest["files"]:
-            _add(tar, f"checkpoints/{entry['file']}", (cache / str(entry["file"])).read_bytes())
+        for name in files:
+            _add(tar, f"checkpoints/{name}", data[name])  # type: ignore[arg-type]
     atomic_write_bytes(Path(out), buf.getvalue())
     return manifest
 
@@ -206,7 +211,7 @@ def install_pack(pack: Path, *, cache: Path | None = None) -> dict[str, int]:
                     raise ConfigError(f"{where}: member {member.name}: {member.size} bytes, its manifest says "
                                       f"{entry['bytes']}")
                 data = _read(tar, member, int(entry["bytes"]), where)  # type: ignore[arg-type]
-                if hashlib.sha256(data).hexdigest() != entry["sha256"]:
+                if bytes_hash(data, None) != entry["sha256"]:
                     raise ConfigError(f"{where}: member {member.name}: sha256 differs from its manifest (a damaged "
                                       f"pack); nothing of this file was installed")
                 seen.add(name)
