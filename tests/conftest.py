@@ -1,10 +1,12 @@
 """Shared fixtures: small factories and the shipped samples (never ../shared); and a check that the tests leave the
 checkout as they found it (a test that writes into the committed tree, e.g. an analysis command run without
-``--out``, fails the session)."""
+``--out``, fails the session). Models are not read from the shipped checkpoints (``BENCH_SHIPPED=off``) unless
+a test asks for them."""
 
 from __future__ import annotations
 
 import hashlib
+import os
 import subprocess
 from pathlib import Path
 
@@ -30,6 +32,8 @@ def _tree_state() -> tuple[frozenset[str], str] | None:
 
 def pytest_sessionstart(session: pytest.Session) -> None:
     session.config.stash[_TREE] = _tree_state()
+    # a test trains what it fits unless it asks for the shipped checkpoints (tests/test_shipped_checkpoints.py)
+    os.environ.setdefault("BENCH_SHIPPED", "off")
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

@@ -71,8 +71,48 @@ def test_trained_then_loaded_then_installed_elsewhere(tiny, monkeypatch):
     assert _metrics(there) == _metrics(first)
     summ = grid_summary(c, there, 3.0)
     assert summ["inference_only"] is True and summ["folds"] == {"fitted": 2, "loaded": 2}
-    assert summ["checkpoints"] == {"files": 2, "bytes": sum(int(v["bytes"]) for v in files.values())}
+    assert summ["checkpoints"] == {"files": 2, "bytes": sum(int(v["bytes"]) for v in files.values()), "shipped": 0}
     assert [row["fits"] for row in summ["cells"]] == ["loaded 2", "fitted 2"]
+
+
+def test_shipped_with_the_checkout_then_loaded_by_a_clone_with_an_empty_cache(tiny, monkeypatch, capsys):
+    """`bench checkpoints ship` writes the records' checkpoints and a manifest into a folder; a run whose cache
+    lacks a model reads it from there (logged as loaded, source shipped), with the same metrics. A shipped file
+    that differs from its manifest is not used: one warning, and the fold is trained."""
+    data, shipped = str(tiny / "data"), tiny / "shipped"
+    first = Store(tiny / "ship_first")
+    a = run_grid(_cells(), store=first, workers=1, data_root=data)      # cache_a has the models (test above)
+    assert main(["checkpoints", "ship", "--store", str(first.root), "--out", str(shipped)]) == 0
+    assert "2 checkpoint(s)" in capsys.readouterr().out
+    listed = json.loads((shipped / "MANIFEST.json").read_text())
+    assert sorted(e["file"] for e in listed["files"]) == sorted(p.name for p in shipped.glob("*.pt"))
+    assert main(["checkpoints", "ship", "--store", str(first.root), "--out", str(shipped)]) == 0
+    assert "0 written, 0 removed" in capsys.readouterr().out             # unchanged files are left as they are
+
+    monkeypatch.setenv("BENCH_CACHE", str(tiny / "cache_c"))            # a clone: empty cache, shipped folder
+    monkeypatch.setenv("BENCH_SHIPPED", str(shipped))
+    files = ck.needed(first.records())
+    assert [r["state"] for r in ck.inventory(files)] == ["shipped", "shipped"]
+    clone = Store(tiny / "clone")
+    c = run_grid(_cells(), store=clone, workers=1, data_root=data)
+    fits = ck.record_fits(clone.get(Path(c[0].record).stem))
+    assert [f["how"] for f in fits] == ["loaded", "loaded"]
+    assert {e["source"] for f in fits for e in f["files"]} == {"shipped"}
+    assert _metrics(clone) == _metrics(first)
+    summ = grid_summary(c, clone, 3.0)
+    assert summ["inference_only"] is True and summ["checkpoints"]["shipped"] == 2
+    assert not list((tiny / "cache_c" / "checkpoints").glob("*.pt"))   # read from the folder, never copied
+
+    victim = sorted(shipped.glob("*.pt"))[0]
+    victim.write_bytes(victim.read_bytes()[:-1] + b"x")                 # damaged: its sha256 no longer matches
+    capsys.readouterr()
+    d = run_grid(_cells()[:1], store=Store(tiny / "damaged"), workers=1, data_root=data)
+    hows = sorted(f["how"] for f in ck.record_fits(Store(tiny / "damaged").get(Path(d[0].record).stem)))
+    assert hows == ["loaded", "trained"]
+    assert f"warning: shipped checkpoint {victim.name} could not be used" in capsys.readouterr().err
+    monkeypatch.setenv("BENCH_SHIPPED", "off")                          # off: only the cache counts
+    assert ck.shipped_dir() is None
+    assert [r["state"] for r in ck.inventory(files)] == ["present", "missing"]   # the retrained one, the other
 
 
 def test_grid_summary_file_from_the_command(tiny, capsys):

@@ -83,6 +83,7 @@ def _cmd_checkpoints(args) -> int:
 
     from bench.core.cache import checkpoint_dir
     from bench.core.errors import ConfigError
+    from bench.core.shipped import SHIPPED_DIR, shipped_dir
     from bench.run import checkpoints as ck
 
     console = new_console()
@@ -97,18 +98,21 @@ def _cmd_checkpoints(args) -> int:
     files = ck.needed(recs)
     untracked = sum(ck.record_fits(r) is None for _, r in recs)
     if args.action == "list":
-        table = Table("checkpoint", "MB", "records", "in this cache", title=f"checkpoints of {len(recs)} record(s)")
+        table = Table("checkpoint", "MB", "records", "here", title=f"checkpoints of {len(recs)} record(s)")
         rows = ck.inventory(files)
         for r in rows:
             table.add_row(escape(str(r["file"])), f"{int(r['bytes'] or 0) / 1e6:.1f}", str(r["records"]), str(r["state"]))
         console.print(table)
         total = sum(int(r["bytes"] or 0) for r in rows)
+        folder = shipped_dir()
         console.print(f"{len(rows)} checkpoint file(s), {total / 1e6:.1f} MB; "
-                      f"{sum(r['state'] == 'present' for r in rows)} present in {rel_path(checkpoint_dir())}"
+                      f"{sum(r['state'] == 'present' for r in rows)} present in {rel_path(checkpoint_dir())}, "
+                      f"{sum(r['state'] == 'shipped' for r in rows)} shipped in "
+                      f"{rel_path(folder) if folder is not None else '(none: BENCH_SHIPPED=off)'}"
                       + (f"; {untracked} record(s) predate per-fold fits and name none" if untracked else ""),
                       soft_wrap=True)
         return 0
-    if args.out is None:
+    if args.out is None and args.action == "pack":
         raise ConfigError("bench checkpoints pack needs --out FILE")
     if not files:
         raise ConfigError(f"the {len(recs)} record(s) name no checkpoint file (nothing was fitted through the cache"
@@ -116,8 +120,16 @@ def _cmd_checkpoints(args) -> int:
     from bench.core.provenance import git_state
 
     sha, dirty = git_state()
-    manifest = ck.write_pack(files, Path(args.out), about={"git_sha": sha, "git_dirty": dirty,
-                                                          "store": rel_path(store.root), "records": len(recs)})
+    about = {"git_sha": sha, "git_dirty": dirty, "store": rel_path(store.root), "records": len(recs)}
+    if args.action == "ship":
+        folder = Path(args.out) if args.out else SHIPPED_DIR
+        manifest = ck.ship(files, folder, about=about)
+        total = sum(int(e["bytes"]) for e in manifest["files"])
+        console.print(f"{rel_path(folder)}: {len(manifest['files'])} checkpoint(s), {total / 1e6:.1f} MB, for "
+                      f"{len(recs)} record(s); {manifest['written']} written, {manifest['removed']} removed",
+                      soft_wrap=True)
+        return 0
+    manifest = ck.write_pack(files, Path(args.out), about=about)
     total = sum(int(e["bytes"]) for e in manifest["files"])
     console.print(f"wrote {rel_path(Path(args.out))}: {len(manifest['files'])} checkpoint(s), {total / 1e6:.1f} MB, "
                   f"for {len(recs)} record(s)", soft_wrap=True)
@@ -126,12 +138,15 @@ def _cmd_checkpoints(args) -> int:
 
 def _add_checkpoints(sub) -> None:
     cp = sub.add_parser("checkpoints", help="the fitted models stored cells used: list them, pack them from this "
-                                            "machine's cache, install a pack into another's")
-    cp.add_argument("action", choices=["list", "pack", "install"],
-                    help="list: each checkpoint the records name and whether this cache has it; pack: write them "
-                         "to --out as one tar; install: put a pack's checkpoints into this cache")
+                                            "machine's cache, install a pack into another's, ship them with the "
+                                            "checkout")
+    cp.add_argument("action", choices=["list", "pack", "install", "ship"],
+                    help="list: each checkpoint the records name and whether this cache or the shipped folder has "
+                         "it; pack: write them to --out as one tar; install: put a pack's checkpoints into this "
+                         "cache; ship: write them into the shipped folder (--out, default models/checkpoints) that "
+                         "runs read when the cache lacks a model")
     cp.add_argument("records", nargs="*", help="record files (default: every record in the store); for install, "
                                                "the pack file")
     cp.add_argument("--store", default=None, help="results store folder (default leaderboards/results)")
-    cp.add_argument("--out", default=None, help="pack: the tar to write")
+    cp.add_argument("--out", default=None, help="pack: the tar to write; ship: the folder (default models/checkpoints)")
     cp.set_defaults(fn=_cmd_checkpoints)

@@ -10,7 +10,9 @@ Layout under :func:`cache_root` (``$BENCH_CACHE``, else ``~/.cache/hri-bench``):
 :func:`load_or_fit` is the one load-or-train step: a cached file is read back with the caller's
 ``deserialise``; a missing one is fitted and written whole or not at all (:func:`bench.core.files.atomic_write_bytes`
 of ``serialise``'s bytes); a file that fails to load is set aside (:func:`set_aside`) and the value fitted again,
-so a corrupt cache never fails every later run.
+so a corrupt cache never fails every later run. A model missing from the cache is looked up in the shipped
+checkpoints (:mod:`bench.core.shipped`, ``models/checkpoints``) before it is fitted: read from there, never
+copied, and logged as loaded with ``"source": "shipped"``.
 
 >>> fit_path("m", "c0ffee", "f00d", 3).name, cache_path("wae", "k", suffix=".pt").name
 ('m-c0ffee-f00d-s3.pt', 'wae-k.pt')
@@ -71,7 +73,7 @@ def fit_log() -> Iterator[list[dict[str, object]]]:
         _FIT_LOGS.remove(entries)
 
 
-def _log_fit(path: Path | None, how: str, data: bytes | None) -> None:
+def _log_fit(path: Path | None, how: str, data: bytes | None, source: str | None = None) -> None:
     if not _FIT_LOGS:
         return
     name = None
@@ -82,6 +84,8 @@ def _log_fit(path: Path | None, how: str, data: bytes | None) -> None:
             name = path.name
     entry = {"file": name, "how": how, "sha256": None if data is None else bytes_hash(data, None),
              "bytes": None if data is None else len(data)}
+    if source is not None:
+        entry["source"] = source
     for entries in _FIT_LOGS:
         entries.append(dict(entry))
 
@@ -148,6 +152,32 @@ def npz_bytes(**arrays: object) -> bytes:
     return buf.getvalue()
 
 
+def _load_shipped(path: Path, deserialise: Callable[[Path], T]) -> object:
+    """The model of cache file ``path`` from the shipped checkpoints (:mod:`bench.core.shipped`), or _MISSING
+    when none is listed under its name or the listed one cannot be used (warned: the caller trains instead)."""
+    from bench.core import shipped
+
+    try:
+        name = path.relative_to(checkpoint_dir()).as_posix()
+    except ValueError:
+        return _MISSING
+    try:
+        found = shipped.listed(name)
+        if found is None:
+            return _MISSING
+        where, entry = found
+        data = where.read_bytes()
+        if len(data) != entry["bytes"] or bytes_hash(data, None) != entry["sha256"]:
+            raise ValueError(f"{len(data)} bytes with another sha256 than its {shipped.MANIFEST} lists")
+        value = deserialise(where)
+    except (Exception, MemoryError) as exc:  # noqa: BLE001 - an unusable shipped file means: train instead
+        print(f"warning: shipped checkpoint {name} could not be used ({type(exc).__name__}: {str(exc)[:160]}); "
+              f"training it instead", file=sys.stderr, flush=True)
+        return _MISSING
+    _log_fit(path, "loaded", data, source="shipped")
+    return value
+
+
 def load_or_fit(path: Path, fit: Callable[[], T], *, serialise: Callable[[T], bytes],
                 deserialise: Callable[[Path], T], use_cache: bool = True, model: bool = True) -> tuple[T, bool]:
     """``(value, loaded)``: the cached value at ``path`` (``loaded`` True), else ``fit()``, written atomically as
@@ -164,6 +194,10 @@ def load_or_fit(path: Path, fit: Callable[[], T], *, serialise: Callable[[T], by
                 except OSError:
                     _log_fit(path, "loaded", None)
             return value, True  # type: ignore[return-value]
+        if model:
+            value = _load_shipped(path, deserialise)
+            if value is not _MISSING:
+                return value, True  # type: ignore[return-value]
     value = fit()
     data = None
     if use_cache:

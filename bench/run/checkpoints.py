@@ -8,7 +8,9 @@ nothing to fit; with the cache files it read or wrote and their sha256. From tha
 - :func:`write_pack` gathers them from this machine's cache into one tar (``MANIFEST.json`` first, then
   ``checkpoints/<file>``), each checked against the sha256 its records name;
 - :func:`install_pack` puts a pack's files into another machine's cache, so the same cells there load every
-  fold's model instead of training it (the suite "with checkpoints", inference only).
+  fold's model instead of training it (the suite "with checkpoints", inference only);
+- :func:`ship` writes them into a checkpoint folder with the pack's manifest: ``models/checkpoints``, which a
+  clone's runs read when their cache lacks a model (:mod:`bench.core.shipped`).
 
 A pack is read as hostile input: uncompressed tar only, regular members with plain names, each no larger than the
 manifest says and no larger than :data:`MAX_FILE_BYTES`, its sha256 checked before anything is written; each file
@@ -25,7 +27,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import re
 import tarfile
 from collections import Counter
 from pathlib import Path
@@ -33,22 +34,18 @@ from typing import Iterable, Sequence
 
 from bench.core import safe_io
 from bench.core.cache import checkpoint_dir
+from bench.core.shipped import FORMAT, MANIFEST, MAX_FILE_BYTES, MAX_MANIFEST, VERSION, parse_manifest, shipped_dir
 from bench.core.errors import ConfigError
 from bench.core.files import atomic_write_bytes
 from bench.core.hashing import bytes_hash
 from bench.core.types import RunRecord
 
-__all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "install_pack", "PACK_FORMAT",
+__all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "ship", "install_pack", "PACK_FORMAT",
            "MAX_FILE_BYTES", "MAX_MEMBERS"]
 
-PACK_FORMAT = "hri-bench-checkpoints"
-PACK_VERSION = 1
-MANIFEST = "MANIFEST.json"
-MAX_FILE_BYTES = 1 << 30          # one checkpoint file: 1 GiB at most
+PACK_FORMAT, PACK_VERSION = FORMAT, VERSION
 MAX_MEMBERS = 100_000
-_MAX_MANIFEST = 16 << 20
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,199}")
-_SHA = re.compile(r"[0-9a-f]{64}")
+_MAX_MANIFEST = MAX_MANIFEST
 _NESTED = ("inference_provenance", "offline_provenance")   # a re-scored or streamed record keeps its source's
 
 
@@ -98,44 +95,94 @@ def _sha_file(path: Path) -> str:
     return h.hexdigest()
 
 
+def _locate(name: str, cache: Path) -> Path | None:
+    """Where a run would read checkpoint ``name``: this cache's file, else the shipped folder's, else None."""
+    for folder in (cache, shipped_dir()):
+        if folder is not None and (folder / name).is_file():
+            return folder / name
+    return None
+
+
 def inventory(files: dict[str, dict[str, object]], cache: Path | None = None) -> list[dict[str, object]]:
-    """Per needed file: ``state`` "present" (in the cache with the records' sha256), "different" (in the cache,
-    other contents) or "missing"."""
+    """Per needed file: ``state`` "present" (in the cache with the records' sha256), "shipped" (not in the cache;
+    in the shipped checkpoints with that sha256), "different" (the file a run would read has other contents) or
+    "missing"."""
     cache = checkpoint_dir() if cache is None else cache
     rows = []
     for name, info in files.items():
-        path = cache / name
-        state = "missing" if not path.is_file() else "present" if _sha_file(path) == info["sha256"] else "different"
+        path = _locate(name, cache)
+        state = ("missing" if path is None else "different" if _sha_file(path) != info["sha256"]
+                 else "present" if path.parent == cache else "shipped")
         rows.append({"file": name, "bytes": info["bytes"], "records": len(info["records"]), "state": state})  # type: ignore[arg-type]
     return rows
+
+
+def _gather(files: dict[str, dict[str, object]], cache: Path) -> dict[str, bytes]:
+    """Each file's bytes (from the cache, else the shipped folder), each checked against its records' sha256."""
+    data, problems = {}, []
+    for name, info in files.items():              # each file read once: checked here, written by the caller
+        path = _locate(name, cache)
+        blob = path.read_bytes() if path is not None else None
+        if blob is None or bytes_hash(blob, None) != info["sha256"]:
+            problems.append((name, "missing" if blob is None else "different"))
+        else:
+            data[name] = blob
+    if problems:
+        (name, state), more = problems[0], f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(f"checkpoint {name} is {state} in {cache}{more}: the records' checkpoints "
+                          f"must be in this machine's cache to pack them (run the cells here first)")
+    return data
+
+
+def _manifest_doc(files: dict[str, dict[str, object]], data: dict[str, bytes],
+                  about: dict[str, object] | None) -> dict[str, object]:
+    return {"format": PACK_FORMAT, "version": PACK_VERSION, **(about or {}),
+            "files": [{"file": name, "sha256": info["sha256"], "bytes": len(data[name]),
+                       "records": info["records"]} for name, info in files.items()]}
+
+
+def _manifest_bytes(manifest: dict[str, object]) -> bytes:
+    return (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode()
 
 
 def write_pack(files: dict[str, dict[str, object]], out: Path, *, cache: Path | None = None,
                about: dict[str, object] | None = None) -> dict[str, object]:
     """Write the pack of ``files`` (from :func:`needed`) to ``out`` atomically; returns its manifest. Every file
-    must be in the cache with the sha256 its records name (else one error naming the file)."""
-    cache = checkpoint_dir() if cache is None else cache
-    data, problems = {}, []
-    for name, info in files.items():              # each file read once: checked here, packed below
-        path = cache / name
-        blob = path.read_bytes() if path.is_file() else None
-        data[name] = blob
-        if blob is None or bytes_hash(blob, None) != info["sha256"]:
-            problems.append((name, "missing" if blob is None else "different"))
-    if problems:
-        (name, state), more = problems[0], f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        raise ConfigError(f"checkpoint {name} is {state} in {cache}{more}: the records' checkpoints "
-                          f"must be in this machine's cache to pack them (run the cells here first)")
-    manifest = {"format": PACK_FORMAT, "version": PACK_VERSION, **(about or {}),
-                "files": [{"file": name, "sha256": info["sha256"], "bytes": len(data[name]),  # type: ignore[arg-type]
-                           "records": info["records"]} for name, info in files.items()]}
+    must be in the cache (or the shipped folder) with the sha256 its records name (else one error naming it)."""
+    data = _gather(files, checkpoint_dir() if cache is None else cache)
+    manifest = _manifest_doc(files, data, about)
     buf = io.BytesIO()
     with tarfile.open(fileobj=buf, mode="w", format=tarfile.PAX_FORMAT) as tar:
-        _add(tar, MANIFEST, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+        _add(tar, MANIFEST, _manifest_bytes(manifest))
         for name in files:
-            _add(tar, f"checkpoints/{name}", data[name])  # type: ignore[arg-type]
+            _add(tar, f"checkpoints/{name}", data[name])
     atomic_write_bytes(Path(out), buf.getvalue())
     return manifest
+
+
+def ship(files: dict[str, dict[str, object]], folder: Path, *, cache: Path | None = None,
+         about: dict[str, object] | None = None) -> dict[str, object]:
+    """Make ``folder`` the shipped checkpoints of ``files``: each written atomically (an unchanged file is left
+    as it is), checkpoint files no longer needed removed, ``MANIFEST.json`` written last. Returns the manifest
+    with ``"written"`` and ``"removed"`` counts beside it (not in the file)."""
+    folder = Path(folder)
+    data = _gather(files, checkpoint_dir() if cache is None else cache)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = 0
+    for name, blob in data.items():
+        target = folder / name
+        if target.is_file() and _sha_file(target) == files[name]["sha256"]:
+            continue
+        atomic_write_bytes(target, blob)
+        written += 1
+    removed = 0
+    for old in sorted(folder.iterdir()):
+        if old.is_file() and old.suffix in (".pt", ".npz") and old.name not in data:
+            old.unlink()
+            removed += 1
+    manifest = _manifest_doc(files, data, about)
+    atomic_write_bytes(folder / MANIFEST, _manifest_bytes(manifest))
+    return {**manifest, "written": written, "removed": removed}
 
 
 def _add(tar: tarfile.TarFile, name: str, data: bytes) -> None:
@@ -149,28 +196,7 @@ def _manifest(raw: bytes, where: str) -> dict[str, dict[str, object]]:
         doc = json.loads(raw)
     except (ValueError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{where}: {MANIFEST} is not JSON ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("format") != PACK_FORMAT:
-        raise ConfigError(f"{where}: {MANIFEST}: expected \"format\": \"{PACK_FORMAT}\"")
-    if doc.get("version") != PACK_VERSION:
-        raise ConfigError(f"{where}: {MANIFEST}: version {doc.get('version')!r}, expected {PACK_VERSION}")
-    files = doc.get("files")
-    if not isinstance(files, list):
-        raise ConfigError(f"{where}: {MANIFEST}: \"files\" must be a list")
-    out: dict[str, dict[str, object]] = {}
-    for i, e in enumerate(files):
-        if not isinstance(e, dict):
-            raise ConfigError(f"{where}: {MANIFEST}: files[{i}] must be an object")
-        name, sha, size = e.get("file"), e.get("sha256"), e.get("bytes")
-        if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
-            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].file must be a plain file name, got {name!r:.80}")
-        if not isinstance(sha, str) or not _SHA.fullmatch(sha):
-            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].sha256 must be 64 hex digits")
-        if not isinstance(size, int) or isinstance(size, bool) or not 0 <= size <= MAX_FILE_BYTES:
-            raise ConfigError(f"{where}: {MANIFEST}: files[{i}].bytes must be an integer from 0 to {MAX_FILE_BYTES}")
-        if name in out:
-            raise ConfigError(f"{where}: {MANIFEST}: files[{i}]: {name} is listed twice")
-        out[name] = {"sha256": sha, "bytes": size}
-    return out
+    return parse_manifest(doc, where)
 
 
 def install_pack(pack: Path, *, cache: Path | None = None) -> dict[str, int]:

@@ -166,7 +166,8 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
     """What a grid did, for ``bench grid --summary``: its wall time, per cell the status, the record's own wall
     time and how each fold's model was made (:func:`bench.run.checkpoints.record_fits`), and the folds counted by
     how ("trained", "loaded", "zoo", ...), and the checkpoint-cache files those folds read or wrote (count and
-    bytes: what ``bench checkpoints pack`` over the grid's records gathers). ``inference_only`` is True when no fold of a cell that ran was trained
+    bytes: what ``bench checkpoints pack`` over the grid's records gathers; ``shipped``: how many of them were
+    read from the shipped checkpoints, :mod:`bench.core.shipped`). ``inference_only`` is True when no fold of a cell that ran was trained
     (every model loaded from the checkpoint cache or the zoo, or nothing to fit); cells skipped as already stored
     did not run and count apart."""
     from collections import Counter
@@ -174,7 +175,7 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
     from bench.core.provenance import collect
     from bench.run.checkpoints import record_fits, summary
 
-    cells, folds, files = [], Counter(), {}
+    cells, folds, files, shipped = [], Counter(), {}, set()
     for o in outcomes:
         row: dict[str, object] = {"method": o.cell.method, "dataset": o.cell.dataset, "task": o.cell.task,
                                   "split": o.cell.split, "seed": o.cell.seed, "preset": o.cell.preset,
@@ -190,13 +191,15 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
                     folds.update(str(f.get("how")) for f in fits)
                     files.update({e["file"]: e.get("bytes") or 0 for f in fits for e in f.get("files", [])
                                   if e.get("file")})
+                    shipped.update(e["file"] for f in fits for e in f.get("files", [])
+                                   if e.get("file") and e.get("source") == "shipped")
         if o.status == "failed":
             row["error"] = (o.error or "").splitlines()[0] if o.error else None
         cells.append(row)
     status = Counter(o.status for o in outcomes)
     return {"what": "bench grid", **(about or {}), "wall_s": round(wall_s, 3), "cells": cells,
             "status": dict(sorted(status.items())), "folds": dict(sorted(folds.items())),
-            "checkpoints": {"files": len(files), "bytes": int(sum(files.values()))},
+            "checkpoints": {"files": len(files), "bytes": int(sum(files.values())), "shipped": len(shipped)},
             "inference_only": status.get("ran", 0) > 0 and folds.get("trained", 0) == 0 and folds.get("mixed", 0) == 0
             and status.get("failed", 0) == 0,
             "machine": {k: v for k, v in collect(wall_s).items() if k not in ("argv", "wall_time_s")}}

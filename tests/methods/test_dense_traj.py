@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+import json
 import math
 from dataclasses import replace
 
@@ -216,6 +218,42 @@ def test_fit_predict_determinism_and_checkpoint_reuse(gestures, bench_cache):
     step = a.latency_step(gestures[0])
     for _ in range(3):
         step()
+
+
+@pytest.mark.parametrize("encoding", ["vlad", "fisher"])
+def test_linear_svms_are_kept_as_weights_and_the_dual_layout_still_loads(gestures, bench_cache, tmp_path, encoding):
+    """A linear SVM's checkpoint holds its weights (C rows), not the training videos' vectors (N rows): the same
+    decisions as the dual ``(x X^T + 1) coef^T`` within rounding; a checkpoint in the earlier dual layout (coef
+    and the training vectors) loads into the same weights."""
+    from bench.core.cache import npz_bytes
+    from bench.methods.dense_traj.svm import OneVsAllSVM, linear_kernel
+
+    cfg = DenseTrajConfig(encoding=encoding, bbox_filter=True)
+    m = DTBoVW(cfg, seed=0)
+    m.use_cache = False
+    train, test = gestures[2:], gestures[:2]
+    m.fit(train, "action")
+    videos = [m._video(e) for e in train]
+    x_train = m._encode(videos)                                  # the encoders the fit learned
+    dual = OneVsAllSVM(C=cfg.svm_c, seed=0).fit(linear_kernel(np.concatenate(x_train, 1), np.concatenate(x_train, 1)),
+                                                [e.labels["action"] for e in train])
+    x_test = np.concatenate(m._encode([m._video(e) for e in test]), axis=1)
+    want = dual.decision(linear_kernel(x_test, np.concatenate(x_train, 1)))
+    got = np.stack([p.class_scores for p in m.predict(test)])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    with np.load(io.BytesIO(m.checkpoint_bytes())) as z:
+        assert z["weights"].shape == (len(m.classes), x_test.shape[1]) and not any(k.startswith("train_") for k in z.files)
+        arrays = {k: z[k] for k in z.files if k not in ("weights", "bias")}
+    meta = json.loads(bytes(arrays["meta"]).decode())
+    meta["channels"] = len(x_train)
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    old = tmp_path / "dual.npz"                                 # the earlier layout: coef and training vectors
+    old.write_bytes(npz_bytes(**arrays, coef=dual.coef, means=np.zeros(0),
+                              **{f"train_{i}": x for i, x in enumerate(x_train)}))
+    n = DTBoVW(cfg, seed=0)
+    n.load(old)
+    np.testing.assert_allclose(np.stack([p.class_scores for p in n.predict(test)]), want, rtol=1e-12, atol=1e-12)
+    assert [p.label for p in n.predict(test)] == [p.label for p in m.predict(test)]
 
 
 @pytest.mark.parametrize("encoding, bbox", [("bovw", False), ("bovw", True), ("vlad", False), ("vlad", True),

@@ -16,6 +16,9 @@ Caches: trajectories per video under ``<cache>/dense-traj-features`` keyed by th
 tracking parameters (so leave-one-subject-out folds extract each video once); fitted models under
 ``<cache>`` keyed by (method, config hash, training-set fingerprint over the frame hashes, labels and boxes,
 seed), where ``<cache>`` is ``$BENCH_CACHE/checkpoints`` or ``~/.cache/hri-bench/checkpoints``. Written atomically.
+A checkpoint holds the encoders and the SVMs: for BoVW the dual coefficients with the training histograms (the
+chi2 kernel needs them), for VLAD and Fisher the linear SVMs' weights and biases (one row per class; an earlier
+checkpoint with the dual coefficients and training vectors still loads, into the same weights).
 
 Kept as one module: the six registered variants (BoVW, VLAD, Fisher, each with and without the box filter) share
 one pipeline (extract, encode, SVM) and its feature cache.
@@ -205,9 +208,10 @@ class DenseTrajectories(Method):
         self.box_source = ""                 # where the last boxes came from (see .boxes)
         self.classes: list[str] = []
         self._enc: dict[str, dict[str, np.ndarray]] = {}   # channel -> fitted encoder arrays
-        self._train_x: list[np.ndarray] = []               # per encoded channel: (N_train, dim)
+        self._train_x: list[np.ndarray] = []               # BoVW: per encoded channel, (N_train, dim)
         self._means = np.zeros(0)                          # A_c of Eq. 5 (BoVW)
-        self._svm: OneVsAllSVM | None = None
+        self._svm: OneVsAllSVM | None = None               # BoVW: the dual SVMs on the chi2 kernel
+        self._primal: tuple[np.ndarray, np.ndarray] | None = None   # VLAD / Fisher: (W (C, D), b (C,))
 
     # ------------------------------------------------------------------------------------------ features
     def _video(self, ep: Episode) -> _Video:
@@ -299,19 +303,35 @@ class DenseTrajectories(Method):
         self._train_x = self._encode(videos)
         if self.config.encoding == "bovw":
             self._means = channel_means(self._train_x)
-        self._svm = OneVsAllSVM(C=self.config.svm_c, seed=self.seed).fit(self._kernel(self._train_x, self._train_x),
-                                                                          labels)
-        self.classes = list(self._svm.classes)
+        svm = OneVsAllSVM(C=self.config.svm_c, seed=self.seed).fit(self._kernel(self._train_x, self._train_x), labels)
+        self.classes = list(svm.classes)
+        if self.config.encoding == "bovw":
+            self._svm = svm
+        else:
+            self._set_primal(svm.coef, self._train_x)
+
+    def _set_primal(self, coef: np.ndarray, train_x: Sequence[np.ndarray]) -> None:
+        """A linear SVM kept as its weights: the dual's decision ``(x X^T + 1) coef^T`` is ``x W^T + b`` with
+        ``W = coef X`` and ``b = coef 1``, so the training videos' vectors need not be kept (a Fisher checkpoint
+        holds C rows instead of N per channel) and a video costs one product with W."""
+        x = np.concatenate([np.asarray(t, np.float64) for t in train_x], axis=1)
+        coef = np.asarray(coef, np.float64)
+        self._primal = (coef @ x, coef.sum(axis=1))
+        self._train_x, self._svm = [], None
 
     # ---------------------------------------------------------------------------------------- predict
     def _check(self) -> None:
-        if self._svm is None:
+        if self._svm is None and self._primal is None:
             raise MethodError(f"{self.name}: predict called before fit (or load)")
 
     def scores_of(self, videos: Sequence[_Video]) -> np.ndarray:
         """One-vs-all decision values (N, C) of encoded videos."""
         self._check()
-        return self._svm.decision(self._kernel(self._encode(videos), self._train_x))
+        x = self._encode(videos)
+        if self._primal is not None:
+            w, b = self._primal
+            return np.concatenate(x, axis=1) @ w.T + b
+        return self._svm.decision(self._kernel(x, self._train_x))
 
     def predict(self, episodes: Sequence[Episode]) -> list[Prediction]:
         if not episodes:
@@ -354,14 +374,17 @@ class DenseTrajectories(Method):
     def checkpoint_bytes(self) -> bytes:
         """What :meth:`save` writes (and the checkpoint cache holds)."""
         self._check()
-        arrays: dict[str, np.ndarray] = {"coef": self._svm.coef, "means": self._means}
-        for i, x in enumerate(self._train_x):
-            arrays[f"train_{i}"] = x
+        if self._primal is not None:           # VLAD / Fisher: the linear SVMs' weights and biases
+            arrays: dict[str, np.ndarray] = {"weights": self._primal[0], "bias": self._primal[1]}
+        else:                                  # BoVW: the dual coefficients, the training histograms, A_c
+            arrays = {"coef": self._svm.coef, "means": self._means}
+            for i, x in enumerate(self._train_x):
+                arrays[f"train_{i}"] = x
         for d, e in self._enc.items():
             for k, v in e.items():
                 arrays[f"enc_{d}_{k}"] = v
         meta = {"config": self.config_dict(), "seed": self.seed, "version": self.version, "name": self.name,
-                "classes": self.classes, "channels": len(self._train_x)}
+                "classes": self.classes, "channels": len(self._train_x)}   # 0 channels: the linear SVMs' weights
         return npz_bytes(meta=np.frombuffer(json.dumps(meta).encode(), np.uint8), **arrays)
 
     def save(self, path: Path) -> None:
@@ -378,13 +401,20 @@ class DenseTrajectories(Method):
             self.config = config_from_dict(DenseTrajConfig, cfg)
             self.seed = int(meta["seed"])
             self.classes = list(meta["classes"])
-            self._train_x = [np.asarray(z[f"train_{i}"]) for i in range(int(meta["channels"]))]
-            self._means = np.asarray(z["means"])
             self._enc = {}
             for key in z.files:
                 if key.startswith("enc_"):
                     d, k = key[4:].split("_", 1)
                     self._enc.setdefault(d, {})[k] = np.asarray(z[key])
+            self._svm, self._primal, self._train_x = None, None, []
+            if "weights" in z.files:
+                self._primal = (np.asarray(z["weights"]), np.asarray(z["bias"]))
+                return
+            train_x = [np.asarray(z[f"train_{i}"]) for i in range(int(meta["channels"]))]
+            if self.config.encoding != "bovw":   # a linear SVM saved as its dual (earlier layout): kept as weights
+                self._set_primal(np.asarray(z["coef"]), train_x)
+                return
+            self._train_x, self._means = train_x, np.asarray(z["means"])
             svm = OneVsAllSVM(C=self.config.svm_c, seed=self.seed)
             svm.classes, svm.coef = list(self.classes), np.asarray(z["coef"])
             self._svm = svm
