@@ -277,6 +277,7 @@ def test_the_quick_readme_commands_run_as_written(tmp_path):
     scratch folder (so the committed store is never written)."""
     import os
     import shlex
+    import signal
     import subprocess
     import sys
 
@@ -287,9 +288,17 @@ def test_the_quick_readme_commands_run_as_written(tmp_path):
         args = [a.replace("/tmp/", f"{tmp_path}/") for a in shlex.split(command)]
         if command in _REWRITES_COMMITTED:
             args += ["--out", str(tmp_path / "analysis")]
-        out = subprocess.run([sys.executable, "-m", "bench.cli", *args], capture_output=True, text=True,
-                             timeout=600, cwd=REPO, env={**os.environ, "COLUMNS": "120"})
-        assert out.returncode == 0, (command, out.stderr[-2000:])
+        # its own process group, so a command that times out is stopped with every worker it started
+        proc = subprocess.Popen([sys.executable, "-m", "bench.cli", *args], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, cwd=REPO, env={**os.environ, "COLUMNS": "120"},
+                                start_new_session=True)
+        try:
+            _, err = proc.communicate(timeout=600)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            raise AssertionError(f"`bench {command}` ran past 600 s (stopped with its process group)") from None
+        assert proc.returncode == 0, (command, err[-2000:])
         ran += 1
     assert ran >= 6
 

@@ -105,6 +105,7 @@ def _cmd_grid(args) -> int:
 
     from bench.run.grid import expand, fitting, over_seeds, run_grid
 
+    started = time.perf_counter()          # the summary's wall time: planning (which may generate sets) and cells
     if args.suite:
         from bench.run.suites import get_suite
 
@@ -144,11 +145,12 @@ def _cmd_grid(args) -> int:
         outcomes = run_grid(cells, store=args.store, executor=args.executor, workers=args.workers,
                             address=args.address, force=args.force, keep_going=args.keep_going,
                             data_root=args.data_root, on_outcome=on_outcome)
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - started
     from bench.run.grid import grid_summary
     from bench.run.store import Store
 
-    about = {"suite": args.suite, "seeds": args.seeds, "workers": args.workers, "executor": args.executor}
+    about = {"suite": args.suite, "seeds": args.seeds, "workers": args.workers, "executor": args.executor,
+             "planning_s": round(t0 - started, 3)}
     summ = grid_summary(outcomes, Store(args.store), wall, about)
     table = Table("method", "dataset", "task", "seed", "status", "models (folds)", "record / error", title="grid")
     for o, row in zip(outcomes, summ["cells"]):

@@ -163,7 +163,8 @@ def run_grid(cells: Sequence[Cell], *, store: Store | str | Path | None = None, 
 
 def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
                  about: dict[str, object] | None = None) -> dict[str, object]:
-    """What a grid did, for ``bench grid --summary``: its wall time, per cell the status, the record's own wall
+    """What a grid did, for ``bench grid --summary``: its wall time (``bench grid`` passes the whole command's:
+    planning, which may generate simulated sets and load datasets, then the cells; ``planning_s`` the first part), per cell the status, the record's own wall
     time and how each fold's model was made (:func:`bench.run.checkpoints.record_fits`), and the folds counted by
     how ("trained", "loaded", "zoo", ...), and the checkpoint-cache files those folds read or wrote (count and
     bytes: what ``bench checkpoints pack`` over the grid's records gathers; ``shipped``: how many of them were
