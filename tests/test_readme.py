@@ -233,7 +233,8 @@ _NOT_RUN = {
     "grid --suite full": "the whole suite (tens of minutes); tests/test_checkpoints.py runs the same path on two cells",
     "checkpoints pack --store /tmp/full": "needs the full suite's store; tests/test_checkpoints.py packs a grid's",
     "checkpoints install /tmp/full.tar": "needs that pack; tests/test_checkpoints.py installs one into an empty cache",
-    "compare /tmp/full /tmp/again": "needs both full-suite stores; tests/test_checkpoints.py compares the grids' records",
+    "compare leaderboards/results /tmp/full": "needs the full suite's store; tests/test_shipped_checkpoints.py checks a "
+                                              "cell run from the shipped checkpoints against its committed record",
 }
 # bare, these rebuild a whole committed analysis over the store (minutes); their quick forms in the README run
 _NOT_RUN_EXACT = {
