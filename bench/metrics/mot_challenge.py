@@ -34,7 +34,7 @@ from scipy.optimize import linear_sum_assignment
 
 from bench.core.errors import MetricError
 from bench.metrics.hota import HotaResult, combine_hota, hota
-from bench.metrics.tracking import (ClearMOT, IdentityScores, TrackFrame, clear_mot, combine_clear,
+from bench.metrics.tracking import (ClearMOT, IdentityScores, TrackFrame, _track_frames, clear_mot, combine_clear,
                                     combine_identity, identity_scores)
 
 __all__ = ["MOT_CLASSES", "DISTRACTOR_CLASSES", "BENCHMARKS", "SUMMARY_FIELDS", "MotBoxes", "MotSequenceScores",
@@ -198,6 +198,7 @@ class MotSequenceScores:
 def evaluate_mot_sequence(frames: Sequence[TrackFrame], num_frames: int | None = None) -> MotSequenceScores:
     """CLEAR (threshold 0.5), Identity (0.5) and HOTA (IoU) of one preprocessed sequence; ``num_frames`` is its
     length (TrackEval's ``CLR_Frames``; default: the number of frames given)."""
+    frames = _track_frames(frames)          # checked once for the three metrics
     c = clear_mot(frames, threshold=0.5)
     if num_frames is not None:
         # TrackEval's early return for a sequence without GT or tracker rows leaves CLR_Frames at 0

@@ -61,13 +61,22 @@ def _ids(x: object, what: str) -> np.ndarray:
                              (np.issubdtype(arr.dtype, np.floating) and np.all(arr == np.round(arr)))):
         raise MetricError(f"{what}: expected a 1-D array of integer ids, got dtype {arr.dtype} shape {arr.shape}")
     arr = arr.astype(np.int64)
-    if np.unique(arr).size != arr.size:
-        raise MetricError(f"{what}: expected unique ids within a frame, got {arr.tolist()}")
+    if arr.size > 1:
+        srt = np.sort(arr)
+        if (srt[1:] == srt[:-1]).any():
+            raise MetricError(f"{what}: expected unique ids within a frame, got {arr.tolist()}")
     return arr
 
 
+class _Checked(list):
+    """Frames :func:`_track_frames` has validated; given to it again (a scorer computing several metrics of one
+    sequence), they are handed back as they are instead of being checked once per metric."""
+
+
 def _track_frames(frames: Iterable[TrackFrame | tuple]) -> list[TrackFrame]:
-    out = []
+    if isinstance(frames, _Checked):
+        return frames
+    out = _Checked()
     for t, f in enumerate(frames):
         if isinstance(f, TrackFrame):
             g, h, s = f.gt_ids, f.tr_ids, f.sim
