@@ -3,6 +3,7 @@
 import hashlib
 import io
 import json
+import shutil
 import tarfile
 from pathlib import Path
 
@@ -88,6 +89,12 @@ def test_shipped_with_the_checkout_then_loaded_by_a_clone_with_an_empty_cache(ti
     assert sorted(e["file"] for e in listed["files"]) == sorted(p.name for p in shipped.glob("*.pt"))
     assert main(["checkpoints", "ship", "--store", str(first.root), "--out", str(shipped)]) == 0
     assert "0 written, 0 removed" in capsys.readouterr().out             # unchanged files are left as they are
+    one = dict(list(ck.needed(first.records()).items())[:1])
+    for prune, kept in ((False, 2), (True, 1)):     # some records: the folder's others kept; a whole store: exact
+        copy = tiny / f"shipped_{prune}"
+        shutil.copytree(shipped, copy)
+        out = ck.ship(one, copy, prune=prune)
+        assert len(out["files"]) == kept == len(list(copy.glob("*.pt"))) and out["removed"] == 2 - kept
 
     monkeypatch.setenv("BENCH_CACHE", str(tiny / "cache_c"))            # a clone: empty cache, shipped folder
     monkeypatch.setenv("BENCH_SHIPPED", str(shipped))

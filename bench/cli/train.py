@@ -123,7 +123,7 @@ def _cmd_checkpoints(args) -> int:
     about = {"git_sha": sha, "git_dirty": dirty, "store": rel_path(store.root), "records": len(recs)}
     if args.action == "ship":
         folder = Path(args.out) if args.out else SHIPPED_DIR
-        manifest = ck.ship(files, folder, about=about)
+        manifest = ck.ship(files, folder, about=about, prune=not args.records)   # some records: keep the rest
         total = sum(int(e["bytes"]) for e in manifest["files"])
         console.print(f"{rel_path(folder)}: {len(manifest['files'])} checkpoint(s), {total / 1e6:.1f} MB, for "
                       f"{len(recs)} record(s); {manifest['written']} written, {manifest['removed']} removed",
@@ -144,7 +144,8 @@ def _add_checkpoints(sub) -> None:
                     help="list: each checkpoint the records name and whether this cache or the shipped folder has "
                          "it; pack: write them to --out as one tar; install: put a pack's checkpoints into this "
                          "cache; ship: write them into the shipped folder (--out, default models/checkpoints) that "
-                         "runs read when the cache lacks a model")
+                         "runs read when the cache lacks a model (the whole store: exactly its checkpoints; named "
+                         "records: theirs added, the folder's others kept)")
     cp.add_argument("records", nargs="*", help="record files (default: every record in the store); for install, "
                                                "the pack file")
     cp.add_argument("--store", default=None, help="results store folder (default leaderboards/results)")

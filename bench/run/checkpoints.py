@@ -95,9 +95,10 @@ def _sha_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def _locate(name: str, cache: Path) -> Path | None:
-    """Where a run would read checkpoint ``name``: this cache's file, else the shipped folder's, else None."""
-    for folder in (cache, shipped_dir()):
+def _locate(name: str, cache: Path, also: Path | None = None) -> Path | None:
+    """Where a run would read checkpoint ``name``: this cache's file, else the shipped folder's (else ``also``'s),
+    else None."""
+    for folder in (cache, shipped_dir(), also):
         if folder is not None and (folder / name).is_file():
             return folder / name
     return None
@@ -117,11 +118,11 @@ def inventory(files: dict[str, dict[str, object]], cache: Path | None = None) ->
     return rows
 
 
-def _gather(files: dict[str, dict[str, object]], cache: Path) -> dict[str, bytes]:
+def _gather(files: dict[str, dict[str, object]], cache: Path, also: Path | None = None) -> dict[str, bytes]:
     """Each file's bytes (from the cache, else the shipped folder), each checked against its records' sha256."""
     data, problems = {}, []
     for name, info in files.items():              # each file read once: checked here, written by the caller
-        path = _locate(name, cache)
+        path = _locate(name, cache, also)
         blob = path.read_bytes() if path is not None else None
         if blob is None or bytes_hash(blob, None) != info["sha256"]:
             problems.append((name, "missing" if blob is None else "different"))
@@ -161,12 +162,22 @@ def write_pack(files: dict[str, dict[str, object]], out: Path, *, cache: Path | 
 
 
 def ship(files: dict[str, dict[str, object]], folder: Path, *, cache: Path | None = None,
-         about: dict[str, object] | None = None) -> dict[str, object]:
+         about: dict[str, object] | None = None, prune: bool = True) -> dict[str, object]:
     """Make ``folder`` the shipped checkpoints of ``files``: each written atomically (an unchanged file is left
-    as it is), checkpoint files no longer needed removed, ``MANIFEST.json`` written last. Returns the manifest
-    with ``"written"`` and ``"removed"`` counts beside it (not in the file)."""
+    as it is), ``MANIFEST.json`` written last. ``prune`` (shipping a whole store): checkpoint files no longer
+    needed are removed; else (shipping some records) the folder's other listed files are kept in the manifest.
+    Returns the manifest with ``"written"`` and ``"removed"`` counts beside it (not in the file)."""
     folder = Path(folder)
-    data = _gather(files, checkpoint_dir() if cache is None else cache)
+    files = dict(files)
+    if not prune and (folder / MANIFEST).is_file():
+        doc = json.loads((folder / MANIFEST).read_bytes())
+        listed = parse_manifest(doc, str(folder))
+        for entry in doc["files"]:
+            name = entry["file"]
+            if name not in files and (folder / name).is_file():
+                files[name] = {**listed[name], "records": list(entry.get("records") or [])}
+        files = dict(sorted(files.items()))
+    data = _gather(files, checkpoint_dir() if cache is None else cache, also=folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = 0
     for name, blob in data.items():
@@ -176,7 +187,7 @@ def ship(files: dict[str, dict[str, object]], folder: Path, *, cache: Path | Non
         atomic_write_bytes(target, blob)
         written += 1
     removed = 0
-    for old in sorted(folder.iterdir()):
+    for old in sorted(folder.iterdir()) if prune else []:
         if old.is_file() and old.suffix in (".pt", ".npz") and old.name not in data:
             old.unlink()
             removed += 1
