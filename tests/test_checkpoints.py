@@ -153,7 +153,7 @@ def _tar(members, path: Path) -> Path:
 
 
 def _manifest(*files) -> bytes:
-    return json.dumps({"format": ck.PACK_FORMAT, "version": 1, "files": [
+    return json.dumps({"format": ck.FORMAT, "version": 1, "files": [
         {"file": n, "sha256": hashlib.sha256(d).hexdigest(), "bytes": len(d)} for n, d in files]}).encode()
 
 

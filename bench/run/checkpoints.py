@@ -40,12 +40,10 @@ from bench.core.files import atomic_write_bytes
 from bench.core.hashing import bytes_hash
 from bench.core.types import RunRecord
 
-__all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "ship", "install_pack", "PACK_FORMAT",
+__all__ = ["record_fits", "summary", "needed", "inventory", "write_pack", "ship", "install_pack", "FORMAT",
            "MAX_FILE_BYTES", "MAX_MEMBERS"]
 
-PACK_FORMAT, PACK_VERSION = FORMAT, VERSION
 MAX_MEMBERS = 100_000
-_MAX_MANIFEST = MAX_MANIFEST
 _NESTED = ("inference_provenance", "offline_provenance")   # a re-scored or streamed record keeps its source's
 
 
@@ -137,7 +135,7 @@ def _gather(files: dict[str, dict[str, object]], cache: Path, also: Path | None 
 
 def _manifest_doc(files: dict[str, dict[str, object]], data: dict[str, bytes],
                   about: dict[str, object] | None) -> dict[str, object]:
-    return {"format": PACK_FORMAT, "version": PACK_VERSION, **(about or {}),
+    return {"format": FORMAT, "version": VERSION, **(about or {}),
             "files": [{"file": name, "sha256": info["sha256"], "bytes": len(data[name]),
                        "records": info["records"]} for name, info in files.items()]}
 
@@ -234,8 +232,8 @@ def install_pack(pack: Path, *, cache: Path | None = None) -> dict[str, int]:
                 if not member.isreg():
                     raise ConfigError(f"{where}: member {member.name!r:.80}: expected a regular file")
                 if files is None:
-                    if member.name != MANIFEST or member.size > _MAX_MANIFEST:
-                        raise ConfigError(f"{where}: the first member must be {MANIFEST} (at most {_MAX_MANIFEST} "
+                    if member.name != MANIFEST or member.size > MAX_MANIFEST:
+                        raise ConfigError(f"{where}: the first member must be {MANIFEST} (at most {MAX_MANIFEST} "
                                           f"bytes), found {member.name!r:.80}")
                     files = _manifest(_read(tar, member, member.size, where), where)
                     continue

@@ -190,10 +190,10 @@ def grid_summary(outcomes: Sequence[CellOutcome], store: Store, wall_s: float,
                 row["fits"] = summary(fits)
                 if o.status == "ran" and fits is not None:
                     folds.update(str(f.get("how")) for f in fits)
-                    files.update({e["file"]: e.get("bytes") or 0 for f in fits for e in f.get("files", [])
-                                  if e.get("file")})
-                    shipped.update(e["file"] for f in fits for e in f.get("files", [])
-                                   if e.get("file") and e.get("source") == "shipped")
+                    for entry in (e for f in fits for e in f.get("files", []) if e.get("file")):
+                        files[entry["file"]] = entry.get("bytes") or 0
+                        if entry.get("source") == "shipped":
+                            shipped.add(entry["file"])
         if o.status == "failed":
             row["error"] = (o.error or "").splitlines()[0] if o.error else None
         cells.append(row)
